@@ -13,6 +13,14 @@ from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Fac
 
 from yade_scripts import contact_model
 
+# Collision masks: particles 0b011, drum facets 0b110, and the collider's avoidSelfInteractionMask 0b100, so
+# particle-particle and particle-facet pairs collide but facet-facet pairs are never created. Without this
+# the rotating facets hold ~3,000 potential facet-facet interactions that no functor handles (no force:
+# removing them changes no physics; measured ~5 % of the step, bench/README.md).
+PARTICLE_MASK = 0b011
+WALL_MASK = 0b110
+AVOID_SELF_MASK = 0b100
+
 
 def build_drum(radius: float, length: float, mat, segments: int = 48) -> list[int]:
     """Closed cylinder of facets along y (end caps included); returns facet ids."""
@@ -20,6 +28,8 @@ def build_drum(radius: float, length: float, mat, segments: int = 48) -> list[in
     ori = Quaternion(Vector3(1, 0, 0), -math.pi / 2)
     facets = geom.facetCylinder(center=(0, 0, 0), radius=radius, height=length, orientation=ori,
                                 segmentsNumber=segments, wallMask=7, material=mat, fixed=True)
+    for f in facets:
+        f.groupMask = WALL_MASK
     return O.bodies.append(facets)
 
 
@@ -33,7 +43,7 @@ def add_clumps(spheres: np.ndarray, per_clump: int, mat, clump_mass: float,
     ids = []
     for i in range(len(spheres) // per_clump):
         sph = spheres[i * per_clump:(i + 1) * per_clump]
-        members = [utils.sphere(tuple(s[:3]), float(s[3]), material=mat) for s in sph]
+        members = [utils.sphere(tuple(s[:3]), float(s[3]), material=mat, mask=PARTICLE_MASK) for s in sph]
         cid, _ = O.bodies.appendClumped(members)
         st = O.bodies[cid].state
         st.mass = clump_mass
@@ -53,7 +63,8 @@ def engines(p: dict, sphere_radius: float, force_ref: float, verlet: float,
     """
     return [
         ForceResetter(),
-        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()], verletDist=verlet, label="collider"),
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()], verletDist=verlet,
+                              avoidSelfInteractionMask=AVOID_SELF_MASK, label="collider"),
         contact_model.interaction_loop(p, sphere_radius, force_ref, restitution_convention, dt=dt, inertia=inertia,
                                        frict_angle=frict_angle),
         RotationEngine(rotationAxis=(0, 1, 0), angularVelocity=0.0, rotateAroundZero=True,

@@ -70,8 +70,30 @@ def run_states(study_dir: str, preset: str, runs: list[int], verify: bool = Fals
                 prog = json.load(f)
         except (OSError, ValueError):
             pass
-        out.append(RunState(r, folder, "running" if prog else "pending", progress=prog))
+        # a .partial folder with progress is 'running' only while its job holds the run's flock; otherwise the
+        # job was interrupted and the run waits (pending) to be recomputed from scratch
+        live = prog is not None and run_lock_held(folder)
+        out.append(RunState(r, folder, "running" if live else "pending", progress=prog if live else None))
     return out
+
+
+def run_lock_held(folder: str) -> bool:
+    """True when a process holds the run's ``<folder>.lock`` flock (yade_scripts/drum_run.py takes it).
+
+    Read from /proc/locks, without touching the lock: a probe that took it, even briefly, could make a
+    starting job see the run as taken."""
+    try:
+        st = os.stat(folder + ".lock")
+        key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+        with open("/proc/locks", encoding="ascii") as f:
+            rows = [line.split() for line in f]
+    except OSError:
+        return False
+    for row in rows:
+        fields = [x for x in row if x.count(":") == 2]     # the maj:min:inode field
+        if "FLOCK" in row and fields and fields[0] == key:
+            return True
+    return False
 
 
 def format_progress(states: list[RunState], t_start: float, jobs: int, done_at_start: int) -> str:

@@ -40,6 +40,12 @@ test-fast: setup
 ccd: setup
 	$(PYTHON) -m analysis ccd --study $(STUDY) --preset $(PRESET) --jobs $(JOBS) --threads $(THREADS) $(if $(RUNS),--runs $(RUNS))
 
+# make confirm [STUDY=...] [PRESET=...] [SETS=1]: simulate the calibrated set(s) of the preset's surface again
+SETS ?= 1
+.PHONY: confirm
+confirm: setup
+	$(PYTHON) -m analysis confirm --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
+
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup
 	bench/run_profile.sh

@@ -1,14 +1,17 @@
-"""End to end: ``make ccd PRESET=smoke`` over the whole 28-run design, then again (nothing recomputed).
+"""End to end: ``make ccd PRESET=smoke`` over the whole 28-run design, then again (nothing recomputed),
+then ``make confirm PRESET=smoke``: the calibrated set simulated again and reported.
 
 This is the README's main command at CI size. It runs on a copy of the study, so the project's own
 run folders are never touched.
 """
+import json
 import os
 import shutil
 import subprocess
 import time
 
 import pandas as pd
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -38,3 +41,17 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
                             capture_output=True, text=True, timeout=300)
     assert f"28 runs, {28 - len(failed)} already finished" in second.stdout
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps     # no finished run was touched
+    conf = subprocess.run(["make", "-s", "confirm", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+    assert conf.returncode == 0, (conf.stdout + conf.stderr)[-3000:]
+    plan = json.loads((study / "runs" / "smoke" / "confirm.json").read_text())
+    summ = json.loads((study / "runs" / "smoke" / "confirm01" / "summary.json").read_text())
+    s1 = plan["sets"][0]
+    assert summ["run"] == 901 and summ["params"]["static_friction"] == pytest.approx(s1["static_friction"])
+    assert abs(s1["pred"] - 52.6) < 1e-3
+    report = (study / "report" / "smoke" / "report.md").read_text()
+    conf_section = report.split("## Confirmation runs", 1)[1].split("\n## ", 1)[0]
+    assert "confirm01" in conf_section and f"{summ['angle']['mean_deg']:.2f}" in conf_section
+    again = subprocess.run(["make", "-s", "confirm", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "1 already run, 0 to run" in again.stdout

@@ -24,6 +24,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "paper": ("analysis.cli_paper", "compare the paper's Eq. 13 with a refit of its Table 2; write report/paper/"),
     "clump": ("analysis.cli_clump", "build the 12-sphere clump template (JSON + PNG) of a study"),
     "confirm": ("analysis.cli_confirm", "simulate the calibrated parameter sets again (runs/<preset>/confirmKK), then report"),
+    "loop": ("analysis.cli_loop", "YADE's residual against EDEM and the experiment, before/after a model change (two presets)"),
     "ccd": ("analysis.cli_ccd", "run a study's design through yade-batch (resumable), then collect and report"),
     "angle": ("analysis.cli_angle", "dynamic angle of repose (free-surface line fit) from a CSV of spheres x,y,z,r"),
     "collect": ("analysis.cli_report", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),

@@ -1,0 +1,141 @@
+"""The physical loop: YADE's residual against the paper's EDEM runs and the experiment, before and after a
+model change (one preset per model variant). No YADE import.
+
+Conventions: angles in degrees; residual = YADE phi - EDEM phi of the same design run (Table 2), so a
+negative residual means YADE's bed is flatter. Each preset is one variant of the drum model (e.g. ``paper``
+= YADE's rolling lever, ``paper_lever`` = Eq. 7's lever from the particle's centre of mass). Runs are
+compared only where both variants have a finished run; the centre points (coded 0) stand for the calibrated
+set of the paper's refit (within 0.25 coded units of it) when it is compared with the experiment.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import statsmodels.api as sm
+
+from analysis import results
+from analysis.errors import InputError
+from analysis.study import load_study
+
+
+def residual_frame(study_dir: str | Path, presets: Sequence[str]) -> pd.DataFrame:
+    """One row per design run: run, x1..xk, edem_phi, edem_sd, and per preset p: phi_p, sd_p, se_p, res_p."""
+    study = load_study(study_dir)
+    t2 = pd.read_csv(study.directory / study.design["table2"], comment="#")
+    keys = study.factor_keys
+    df = t2[["run"] + keys].copy()
+    df["edem_phi"], df["edem_sd"] = t2["phi"].astype(float), t2["phi_sd"].astype(float)
+    for p in presets:
+        r = results.collect(study_dir, p).set_index("run")
+        ok = r["status"].isin(["ok", "inconsistent"]) & np.isfinite(r["phi"])
+        for col, src in (("phi", "phi"), ("sd", "phi_sd"), ("se", "phi_se")):
+            df[f"{col}_{p}"] = df["run"].map(r.loc[ok, src]).astype(float)
+        df[f"res_{p}"] = df[f"phi_{p}"] - df["edem_phi"]
+    return df
+
+
+def errors(res: np.ndarray) -> dict[str, float]:
+    """RMSE, mean (bias) and largest |residual| [deg] of the finite residuals; n."""
+    r = np.asarray(res, float)
+    r = r[np.isfinite(r)]
+    if not len(r):
+        return {"n": 0, "rmse": math.nan, "bias": math.nan, "max_abs": math.nan}
+    return {"n": int(len(r)), "rmse": float(np.sqrt(np.mean(r ** 2))), "bias": float(np.mean(r)),
+            "max_abs": float(np.max(np.abs(r)))}
+
+
+def regress_residual(df: pd.DataFrame, preset: str, factors: Sequence[str]) -> dict:
+    """The residual res_<preset> against each coded factor alone (OLS slope per coded unit, its SE and p,
+    Holm-adjusted over the factors), the factors it cannot be told apart from over these runs (|r| > 0.95
+    between the factors' columns), and the joint fit of all varying factors when the runs allow it
+    (n >= terms + 3). Degrees per coded unit."""
+    d = df[np.isfinite(df[f"res_{preset}"])]
+    if len(d) < 3:
+        raise InputError(f"residual of preset '{preset}': {len(d)} finished runs, at least 3 are needed")
+    y = d[f"res_{preset}"].to_numpy(float)
+    use = [f for f in factors if d[f].nunique() > 1]
+    single = {}
+    for f in use:
+        fit = sm.OLS(y, sm.add_constant(d[f].to_numpy(float))).fit()
+        others = [g for g in use if g != f and abs(np.corrcoef(d[f], d[g])[0, 1]) > 0.95]
+        single[f] = {"slope": float(fit.params[1]), "se": float(fit.bse[1]), "p": float(fit.pvalues[1]),
+                     "aliased_with": others}
+    order = sorted(single, key=lambda f: single[f]["p"])           # Holm step-down
+    m, running = len(order), 0.0
+    for i, f in enumerate(order):
+        running = max(running, min(1.0, (m - i) * single[f]["p"]))
+        single[f]["p_holm"] = running
+    out = {"n": int(len(d)), "mean": float(y.mean()), "mean_se": float(y.std(ddof=1) / math.sqrt(len(y))),
+           "single": single, "constant_factors": [f for f in factors if f not in use], "joint": None}
+    X = sm.add_constant(d[use].to_numpy(float), has_constant="add")
+    if use and len(d) >= X.shape[1] + 3 and np.linalg.matrix_rank(X) == X.shape[1]:
+        fit = sm.OLS(y, X).fit()
+        out["joint"] = {n: (float(c), float(s), float(p)) for n, c, s, p in
+                        zip(["Intercept"] + use, fit.params, fit.bse, fit.pvalues)}
+    return out
+
+
+def compare(df: pd.DataFrame, before: str, after: str, target_deg: float, factors: Sequence[str]) -> dict:
+    """Errors against EDEM on the runs both presets finished, the centre points against the experiment,
+    and the paired change per run (after - before: mean, its standard error, t)."""
+    both = df[np.isfinite(df[f"phi_{before}"]) & np.isfinite(df[f"phi_{after}"])]
+    if not len(both):
+        raise InputError(f"presets '{before}' and '{after}' have no finished run in common")
+    delta = (both[f"phi_{after}"] - both[f"phi_{before}"]).to_numpy(float)
+    centre = both[(both[list(factors)] == 0).all(axis=1)]
+    out = {"runs": [int(r) for r in both["run"]],
+           "before": {"preset": before, **errors(both[f"res_{before}"].to_numpy())},
+           "after": {"preset": after, **errors(both[f"res_{after}"].to_numpy())},
+           "change_after_minus_before": {"mean": float(delta.mean()),
+                                         "se": float(delta.std(ddof=1) / math.sqrt(len(delta))) if len(delta) > 1
+                                         else math.nan, "per_run": dict(zip(map(int, both["run"]), map(float, delta)))}}
+    ch = out["change_after_minus_before"]
+    ch["t"] = ch["mean"] / ch["se"] if ch["se"] and math.isfinite(ch["se"]) and ch["se"] > 0 else math.nan
+    if len(centre):
+        out["centre_vs_experiment"] = {
+            "runs": [int(r) for r in centre["run"]], "target_deg": target_deg,
+            "before_deg": float(centre[f"phi_{before}"].mean()), "after_deg": float(centre[f"phi_{after}"].mean()),
+            "before_error_deg": float(centre[f"phi_{before}"].mean() - target_deg),
+            "after_error_deg": float(centre[f"phi_{after}"].mean() - target_deg),
+            "edem_deg": float(centre["edem_phi"].mean())}
+    return out
+
+
+def residual_figure(df: pd.DataFrame, presets: Sequence[str], factor: str, path: str | Path) -> Path:
+    """Two panels: YADE vs EDEM per run for each preset, and the residual against one coded factor."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.4))
+    marks = ["o", "s", "^", "D"]
+    lo, hi = 35.0, 65.0
+    for k, p in enumerate(presets):
+        d = df[np.isfinite(df[f"phi_{p}"])]
+        if not len(d):
+            continue
+        err = errors(d[f"res_{p}"].to_numpy())
+        a.errorbar(d["edem_phi"], d[f"phi_{p}"], yerr=d[f"se_{p}"], fmt=marks[k % 4], capsize=3,
+                   label=f"{p}: RMSE {err['rmse']:.1f}, bias {err['bias']:+.1f} deg (n={err['n']})")
+        for r in d.itertuples():
+            a.annotate(str(r.run), (r.edem_phi, getattr(r, f"phi_{p}")), fontsize=7, xytext=(3, 2),
+                       textcoords="offset points")
+        jitter = (k - (len(presets) - 1) / 2) * 0.06
+        b.errorbar(d[factor] + jitter, d[f"res_{p}"], yerr=d[f"se_{p}"], fmt=marks[k % 4], capsize=3, label=p)
+        lo, hi = min(lo, d["edem_phi"].min(), d[f"phi_{p}"].min()) - 2, max(hi, d["edem_phi"].max()) + 2
+    a.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    a.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="EDEM phi (paper, Table 2) [deg]", ylabel="YADE phi [deg]",
+          title="YADE vs EDEM, same design runs (bars: SE)")
+    a.legend(fontsize=7, loc="upper left")
+    b.axhline(0, color="k", lw=0.8)
+    b.set(xlabel=f"coded {factor}", ylabel="YADE - EDEM [deg]", title=f"residual against {factor}")
+    b.legend(fontsize=8)
+    fig.tight_layout()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p

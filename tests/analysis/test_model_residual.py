@@ -1,0 +1,81 @@
+"""analysis.model_residual: residual against EDEM, its regression on the factors, before/after errors.
+
+Fake run folders (test_results helpers) carry EDEM's Table 2 angle plus a known residual, so the tool must
+give that residual back, its slope on the factor it was built from, and the errors before and after.
+"""
+import math
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import model_residual as mr
+from analysis.errors import InputError
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from test_results import T2, make_study, write_fake_run  # noqa: E402
+
+KEYS = ["x1", "x2", "x3", "x4", "x5"]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """'before': residual -6 - 2 x4 on every run but 21; 'after': residual -1 on runs 1, 2, 27, 28."""
+    d = make_study(tmp_path_factory.mktemp("loop"))
+    for r in T2.itertuples():
+        if r.run != 21:
+            write_fake_run(d, r.run, r.phi - 6.0 - 2.0 * r.x4, 1.0, preset="before")
+        if r.run in (1, 2, 27, 28):
+            write_fake_run(d, r.run, r.phi - 1.0, 1.0, preset="after")
+    return d
+
+
+def test_residual_is_yade_minus_edem(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    row = df.set_index("run").loc[12]
+    assert row["res_before"] == pytest.approx(-6.0 - 2.0 * 1.0)
+    assert math.isnan(df.set_index("run").loc[21, "res_before"])
+    assert df["res_after"].dropna().tolist() == pytest.approx([-1.0] * 4)
+
+
+def test_regression_finds_the_built_in_slope_and_only_it(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    reg = mr.regress_residual(df, "before", KEYS)
+    assert reg["n"] == 27
+    assert reg["single"]["x4"]["slope"] == pytest.approx(-2.0, abs=1e-9)
+    assert reg["single"]["x4"]["p_holm"] < 1e-6
+    for f in ("x1", "x2", "x3", "x5"):                        # orthogonal design: no slope leaks into them
+        assert abs(reg["single"][f]["slope"]) < 1e-9
+    assert reg["joint"]["x4"][0] == pytest.approx(-2.0, abs=1e-9)
+
+
+def test_aliasing_is_named_on_a_sub_design():
+    # runs 1, 2, 11, 12 of Table 2 and a centre: x1 = x3 and x4 = -x5 there
+    sub = T2[T2["run"].isin([1, 2, 11, 12, 27])][["run"] + KEYS].copy()
+    sub["res_p"] = -6.0 - 2.0 * sub["x4"]
+    reg = mr.regress_residual(sub, "p", KEYS)
+    assert reg["single"]["x1"]["aliased_with"] == ["x3"]
+    assert reg["single"]["x4"]["aliased_with"] == ["x5"] and reg["single"]["x5"]["slope"] == pytest.approx(2.0)
+    assert reg["joint"] is None                               # 5 runs cannot hold 6 terms + 2 df
+
+
+def test_compare_on_the_common_runs(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    c = mr.compare(df, "before", "after", 52.6, KEYS)
+    assert c["runs"] == [1, 2, 27, 28]
+    res_before = np.array([-6 - 2 * x for x in (-1, 1, 0, 0)], float)
+    assert c["before"]["rmse"] == pytest.approx(math.sqrt(np.mean(res_before ** 2)))
+    assert c["after"]["rmse"] == pytest.approx(1.0) and c["after"]["bias"] == pytest.approx(-1.0)
+    assert c["change_after_minus_before"]["mean"] == pytest.approx(np.mean(-1.0 - res_before))
+    e = c["centre_vs_experiment"]
+    edem_centre = T2[T2["run"].isin([27, 28])]["phi"].mean()
+    assert e["before_deg"] == pytest.approx(edem_centre - 6.0) and e["after_deg"] == pytest.approx(edem_centre - 1.0)
+
+
+def test_too_few_runs_and_no_common_runs_are_errors(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    with pytest.raises(InputError, match="at least 3"):
+        mr.regress_residual(df[df["run"].isin([1, 2])], "before", KEYS)
+    with pytest.raises(InputError, match="no finished run in common"):
+        mr.compare(df[df["run"] == 5], "before", "after", 52.6, KEYS)

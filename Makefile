@@ -12,15 +12,21 @@ export PYTHONPATH := $(CURDIR):$(YADE_PY)
 
 # Debian packages the project needs; installed only when missing.
 DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplotlib python3-pytest python3-scipy iproute2
+# ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
+TEST_PKGS := slurm-wlm munge
 
-.PHONY: setup test test-fast ccd bench help
+.PHONY: setup setup-test test test-fast ccd ccd-dry ccd-status bench help
 help:
 	@echo "make ccd [PRESET=paper|smoke] [STUDY=dir]   run the CCD study and write its report"
+	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
+	@echo "make ccd-dry                               print the sbatch scripts SCHEDULER=slurm would submit"
+	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
 
-setup:
-	@missing=""; for p in $(DEB_PKGS); do \
+# $(call install_missing,PACKAGES): apt-get install those not installed yet
+define install_missing
+	@missing=""; for p in $(1); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
@@ -28,8 +34,15 @@ setup:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null || \
 	  { echo "setup: apt-get install$$missing failed (are you root?)" >&2; exit 1; }; \
 	fi
+endef
 
-test: setup
+setup:
+	$(call install_missing,$(DEB_PKGS))
+
+setup-test:
+	$(call install_missing,$(DEB_PKGS) $(TEST_PKGS))
+
+test: setup-test
 	$(PYTHON) -m pytest -q --durations=12 tests
 
 test-fast: setup
@@ -37,8 +50,18 @@ test-fast: setup
 
 # ---- the study ------------------------------------------------------------
 # make ccd [STUDY=...] [PRESET=paper|smoke] [JOBS=2] [THREADS=1] [RUNS=1,5,27]
+#          [SCHEDULER=local|slurm] [PARTITION=...] [ACCOUNT=...] [DRY_RUN=1] [WAIT=1]   (docs/cluster.md)
+SCHEDULER ?= local
+CCD_ARGS = --study $(STUDY) --preset $(PRESET) --jobs $(JOBS) --threads $(THREADS) $(if $(RUNS),--runs $(RUNS)) \
+	--scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) $(if $(ACCOUNT),--account $(ACCOUNT))
 ccd: setup
-	$(PYTHON) -m analysis ccd --study $(STUDY) --preset $(PRESET) --jobs $(JOBS) --threads $(THREADS) $(if $(RUNS),--runs $(RUNS))
+	$(PYTHON) -m analysis ccd $(CCD_ARGS) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
+
+ccd-dry:
+	@$(MAKE) --no-print-directory ccd SCHEDULER=slurm DRY_RUN=1
+
+ccd-status:
+	$(PYTHON) -m analysis ccd $(CCD_ARGS) --status
 
 # make confirm [STUDY=...] [PRESET=...] [SETS=1]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1

@@ -199,9 +199,7 @@ def run_ccd(study_dir: str, preset: str, jobs: int = 2, threads: int = 1, poll_s
     runs_dir = os.path.join(study_dir, "runs", preset)
     with PipelineLock(runs_dir):
         stop_leftover_jobs(runs_dir, out)
-        set_aside_bad_runs(study, study_dir, preset, design, all_runs, out)
-        states = run_states(study_dir, preset, all_runs)
-        todo = [s.run for s in states if s.status != "done"]
+        todo = runs_to_compute(study, study_dir, preset, design, all_runs, out)
         done0 = len(all_runs) - len(todo)
         print(f"[ccd] study {study.name}, preset {preset}: {len(all_runs)} runs, {done0} already finished, "
               f"{len(todo)} to run ({jobs} jobs x {threads} threads)", file=out, flush=True)
@@ -213,19 +211,44 @@ def run_ccd(study_dir: str, preset: str, jobs: int = 2, threads: int = 1, poll_s
             rc = _run_batch(study_dir, preset, todo_rows, all_runs, jobs, threads, runs_dir, poll_s, done0, out)
             if rc not in (0, None):
                 print(f"[ccd] yade-batch exited with status {rc}", file=out, flush=True)
-        states = run_states(study_dir, preset, all_runs, verify=True)
-        failed = [s for s in states if s.status != "done" or s.summary.get("status") == "failed"]
-        inconsistent = [s for s in states if s.status == "done" and s.summary.get("status") == "inconsistent"]
-        for s in inconsistent:
-            print(f"[ccd] run{s.run:02d} inconsistent: {'; '.join(s.summary.get('flags', []))}", file=out)
-        for s in failed:
-            why = s.summary.get("failure") if s.summary else _last_log_line(runs_dir, s.run)
-            print(f"[ccd] run{s.run:02d} FAILED: {why}", file=out)
-        if report:
-            _collect_and_report(study_dir, preset, out)
-        print(f"[ccd] finished: {len(states) - len(failed)} of {len(states)} runs done, {len(inconsistent)} "
-              f"inconsistent, {len(failed)} failed", file=out, flush=True)
-        return 1 if failed else 0
+        return finish_ccd(study_dir, preset, all_runs, report, out)
+
+
+def runs_to_compute(study, study_dir: str, preset: str, design, all_runs: list[int], out) -> list[int]:
+    """Run ids without a valid finished folder (damaged or stale ones are moved aside first)."""
+    set_aside_bad_runs(study, study_dir, preset, design, all_runs, out)
+    return [s.run for s in run_states(study_dir, preset, all_runs) if s.status != "done"]
+
+
+def finish_ccd(study_dir: str, preset: str, all_runs: list[int], report: bool, out) -> int:
+    """After the jobs (local or SLURM): check every summary, list inconsistent and failed runs, collect the
+    results CSV and write the report; the exit status (0 ok, 1 some run failed or is missing)."""
+    runs_dir = os.path.join(study_dir, "runs", preset)
+    states = run_states(study_dir, preset, all_runs, verify=True)
+    failed = [s for s in states if s.status != "done" or s.summary.get("status") == "failed"]
+    inconsistent = [s for s in states if s.status == "done" and s.summary.get("status") == "inconsistent"]
+    for s in inconsistent:
+        print(f"[ccd] run{s.run:02d} inconsistent: {'; '.join(s.summary.get('flags', []))}", file=out)
+    for s in failed:
+        why = s.summary.get("failure") if s.summary else _last_log_line(runs_dir, s.run)
+        print(f"[ccd] run{s.run:02d} FAILED: {why}", file=out)
+    if report:
+        _collect_and_report(study_dir, preset, out)
+    print(f"[ccd] finished: {len(states) - len(failed)} of {len(states)} runs done, {len(inconsistent)} "
+          f"inconsistent, {len(failed)} failed", file=out, flush=True)
+    return 1 if failed else 0
+
+
+def collect_ccd(study_dir: str, preset: str, runs: list[int] | None = None, threads: int = 1,
+                report: bool = True, out=sys.stdout) -> int:
+    """The end of ``make ccd`` alone (what the SLURM collect job runs): validate, then :func:`finish_ccd`
+    under the study/preset's pipeline lock. Computes nothing."""
+    study = load_study(study_dir)
+    preset_settings(study, preset)
+    design = design_from_study(study)
+    all_runs, _ = check_request(study, design, preset, runs, 1, threads, study_dir)
+    with PipelineLock(os.path.join(study_dir, "runs", preset)):
+        return finish_ccd(study_dir, preset, all_runs, report, out)
 
 
 def _stale_reason(summary: dict, design_row, study, preset: str, run: int) -> str | None:

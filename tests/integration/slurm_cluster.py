@@ -101,6 +101,7 @@ class SlurmCluster:
 
     def write_files(self) -> None:
         b = self.base
+        b.chmod(0o755)                     # munged wants its socket's folders searchable by all
         for d in ("state", "spool", "log"):
             (b / d).mkdir(parents=True, exist_ok=True)
         key = b / "munge.key"
@@ -129,6 +130,7 @@ SlurmdLogFile={b}/log/slurmd.log
 SlurmctldDebug=info
 SlurmdDebug=info
 PlugStackConfig={b}/plugstack.conf
+MailProg=/bin/true
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/none
@@ -179,10 +181,12 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
             raise SlurmUnavailable(f"munged did not start: {self._why()}")
         self._spawn("slurmctld", [sbin("slurmctld"), "-D", "-i", "-f", str(self.conf)])
         self._spawn("slurmd", [sbin("slurmd"), "-D", "-f", str(self.conf), "-N", self.host])
-        if not self._wait(self.node_idle, timeout, step=0.5):
-            why = self._why()
+        try:
+            if not self._wait(self.node_idle, timeout, step=0.5):
+                raise SlurmUnavailable(f"the SLURM node did not become idle in {timeout:.0f} s: {self._why()}")
+        except BaseException:
             self.stop()
-            raise SlurmUnavailable(f"the SLURM node did not become idle in {timeout:.0f} s: {why}")
+            raise
 
     @staticmethod
     def _wait(pred, timeout: float, step: float = 0.1) -> bool:

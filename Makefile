@@ -71,4 +71,8 @@ confirm: setup
 
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup
-	bench/run_profile.sh
+	bench/run_bench.sh
+
+# engine profile over Verlet distances (the earlier sweep): make bench-verlet
+bench-verlet: setup
+	bench/run_profile.sh 0.02,0.05,0.1,0.3

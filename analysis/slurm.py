@@ -103,8 +103,8 @@ def resources(study, preset: str, shear_moduli: list[float], threads: int) -> Re
     minutes = max(TIME_MIN_MINUTES, 5 * math.ceil(wall / 300.0))
     mem_mb = 256 * math.ceil(MEM_FACTOR * (RSS_BASE_MB + RSS_PER_CLUMP_MB * s["n_particles"]) / 256)
     time_why = (f"every phase at its maximum ({t_max:.3g} s simulated) at the smallest dt ({dt:.3g} s) = "
-                f"{steps:.3g} steps x {step_s * 1e3:.3g} ms ({s['n_particles']} clumps, measured 26.5 ms per step "
-                f"at 627 clumps on 1 thread) x {TIME_SAFETY} + {STARTUP_S:.0f} s start-up = {wall / 60:.1f} min")
+                f"{steps:.3g} steps x {step_s * 1e3:.3g} ms per step ({s['n_particles']} clumps; slowest measured: "
+                f"26.5 ms at 627 clumps, 1 thread) x {TIME_SAFETY} + {STARTUP_S:.0f} s start-up = {wall / 60:.1f} min")
     mem_why = (f"{MEM_FACTOR:g} x ({RSS_BASE_MB:.0f} MB + {RSS_PER_CLUMP_MB} MB x {s['n_particles']} clumps); "
                f"measured peak 334 MB at 627 clumps, 324 MB at 15")
     return Resources(threads, f"{mem_mb}M", _hms(minutes), time_why, mem_why)
@@ -180,7 +180,7 @@ def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending:
                    cases=cases, launcher=str(pipeline.LAUNCHER), drum=str(pipeline.DRUM))
     collect_script = os.path.join(slurm_dir, "collect.sbatch")
     collect = render("slurm_collect.sbatch", **common, study=os.path.abspath(study_dir),
-                     runs=",".join(str(r) for r in runs_opt) if runs_opt else ",".join(str(r) for r in line_of),
+                     runs_opt=f" --runs {','.join(str(r) for r in runs_opt)}" if runs_opt else "",
                      collect_mem=COLLECT_MEM, collect_time=COLLECT_TIME, collect_script=collect_script)
     return {"array": array, "collect": collect, "lines": {r: line_of[r] for r in pending}, "table": table,
             "slurm_dir": slurm_dir, "logs": logs, "resources": res, "line_of": line_of,
@@ -418,17 +418,25 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
                 f.write(sc[key])
         _print_plan(sc, study, preset, all_runs, pending, out, dry=False)
         array_job = sbatch([sc["array_script"]], "array job") if pending else None
+        entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "array_job": array_job, "collect_job": None,
+                 "lines": {str(r): sc["lines"][r] for r in pending}, "threads": threads, "partition": partition,
+                 "account": account}
         dep = [f"--dependency=afterany:{array_job}"] if array_job else []
-        collect_job = sbatch([*dep, sc["collect_script"]], "collect job")
-        _record(runs_dir, {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "array_job": array_job,
-                           "collect_job": collect_job, "lines": {str(r): sc["lines"][r] for r in pending},
-                           "threads": threads, "partition": partition, "account": account})
+        try:
+            collect_job = sbatch([*dep, sc["collect_script"]], "collect job")
+        except InputError as exc:                 # the array is in: record it, so status and resubmission see it
+            _record(runs_dir, entry)
+            raise InputError(f"{exc} (array job {array_job} was submitted; when it ends, collect with "
+                             f"'make ccd-status SCHEDULER=slurm' and 'python3 -m analysis ccd --collect-only')") from None
+        entry["collect_job"] = collect_job
+        _record(runs_dir, entry)
     if array_job:
         print(f"[ccd] submitted array job {array_job} (tasks {array_spec(list(sc['lines'].values()))}) and "
               f"collect job {collect_job} (after any end of {array_job})", file=out, flush=True)
     else:
         print(f"[ccd] nothing to compute; submitted collect job {collect_job}", file=out, flush=True)
-    print(f"[ccd] follow: make ccd-status SCHEDULER=slurm STUDY={study_dir} PRESET={preset}   "
+    runs_arg = f" RUNS={','.join(str(r) for r in runs)}" if runs else ""
+    print(f"[ccd] follow: make ccd-status SCHEDULER=slurm STUDY={study_dir} PRESET={preset}{runs_arg}   "
           f"(or squeue --me); logs: {sc['logs']}/", file=out, flush=True)
     if not wait:
         return 0

@@ -12,7 +12,7 @@
 #SBATCH --chdir=${workdir}
 #SBATCH --output=${logs}/collect-%j.log
 ${extra}set -u
-PYTHONPATH=${root} ${python} -m analysis ccd --study ${study} --preset ${preset} --runs ${runs} --threads ${threads} --collect-only
+PYTHONPATH=${root} ${python} -m analysis ccd --study ${study} --preset ${preset}${runs_opt} --threads ${threads} --collect-only
 rc=$$?
 echo "$${rc}" > ${logs}/collect-$${SLURM_JOB_ID}.rc
 exit $${rc}

@@ -62,6 +62,14 @@ def _environ_has(pid: int, needle: bytes) -> bool:
         return False
 
 
+def _environ_key(pid: int, key: bytes) -> bool:
+    try:
+        with open(f"/proc/{pid}/environ", "rb") as f:
+            return any(v.startswith(key + b"=") for v in f.read().split(b"\0"))
+    except OSError:
+        return False
+
+
 def _cmd(pid: int) -> str:
     try:
         with open(f"/proc/{pid}/cmdline", "rb") as f:
@@ -217,14 +225,17 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
 
     # ------------------------------------------------------------------ tear-down
     def processes(self) -> list[int]:
-        """Live processes of this cluster: its daemons, slurmstepd and job processes (by SLURM_CONF)."""
+        """Live processes of this cluster: its daemons, its slurmstepd (fds in our spool folder) and job
+        processes (SLURM_JOB_ID set by slurmstepd, and our SLURM_CONF). A client command a user ran with
+        this SLURM_CONF is not one of them."""
         needle = f"SLURM_CONF={self.conf}".encode()
         out = []
         for d in os.listdir("/proc"):
             if not d.isdigit() or int(d) == os.getpid() or not _alive(int(d)):
                 continue
             pid = int(d)
-            if pid in [p.pid for p in self.procs.values()] or _environ_has(pid, needle) or \
+            if pid in [p.pid for p in self.procs.values()] or \
+                    (_environ_has(pid, needle) and _environ_key(pid, b"SLURM_JOB_ID")) or \
                     (_cmd(pid).startswith("slurmstepd") and str(self.base) in self._fds(pid)):
                 out.append(pid)
         return out

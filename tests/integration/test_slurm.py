@@ -239,6 +239,8 @@ def test_cancelled_task_then_resubmission_completes_without_rerunning(slurm, tmp
     # cancel run 1's task (line 3) while it simulates
     progress = runs / "run01.partial" / "progress.json"
     assert wait_for(progress.exists, 120, step=0.02), slurm.jobs()
+    # the teardown's "nothing left" check sees job processes: the running launchers are the cluster's
+    assert any("yade_job.py" in _cmd(p) for p in slurm.processes()), [_cmd(p) for p in slurm.processes()]
     r = slurm.run("scancel", f"{sub['array_job']}_3")
     assert r.returncode == 0, r.stderr
     assert not (runs / "run01").exists()                            # it had not finished

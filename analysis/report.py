@@ -386,7 +386,29 @@ def section_table2(c: Context) -> list[str]:
                   f"{np.sqrt(np.mean(diff ** 2)):.2f} deg, largest |diff| {np.abs(diff).max():.2f} deg "
                   f"(run {int(d['run'].iloc[int(np.argmax(np.abs(diff)))])}), Pearson r(YADE, EDEM) = {_f(r, '.3f')}; "
                   f"{int((np.abs(diff) <= d['edem_phi_sd'].to_numpy()).sum())} runs within the EDEM run's own sd."]
-    return lines + [""] + section_inconsistent(c)
+    return lines + [""] + section_residual(c) + section_inconsistent(c)
+
+
+def section_residual(c: Context) -> list[str]:
+    """diff = YADE - EDEM regressed on each coded factor (analysis.model_residual)."""
+    from analysis.model_residual import regress_residual
+    d = c.m[np.isfinite(c.m["phi"]) & np.isfinite(c.m["edem_phi"])]
+    if len(d) < 3:
+        return []
+    frame = d[["run"] + c.study.factor_keys].copy()
+    frame["res_here"] = d["diff"].to_numpy(float)
+    reg = regress_residual(frame, "here", c.study.factor_keys)
+    rows = [[k, f"{v['slope']:+.2f} ± {v['se']:.2f}", _p(v["p"]), _p(v["p_holm"]),
+             ", ".join(v["aliased_with"]) or "-"] for k, v in sorted(reg["single"].items())]
+    lines = ["### The residual YADE - EDEM against the factors", "",
+             f"Mean residual {reg['mean']:+.2f} ± {reg['mean_se']:.2f} deg over {reg['n']} runs. Each factor alone "
+             "(OLS slope in deg per coded unit; p Holm-adjusted over the factors; 'aliased' = the factor's column "
+             "cannot be told from another's over these runs, |r| > 0.95). A slope says YADE's response to that "
+             "factor differs from EDEM's: the lead to a model difference (`python3 -m analysis loop`).", ""]
+    lines += md_table(["factor", "slope [deg/coded]", "p", "p (Holm)", "aliased with"], rows, "lrrrl")
+    if reg["constant_factors"]:
+        lines += ["", f"Not estimable (constant over these runs): {', '.join(reg['constant_factors'])}."]
+    return lines + [""]
 
 
 def section_inconsistent(c: Context) -> list[str]:

@@ -15,6 +15,7 @@ through ``SLURM_CONF`` in :meth:`SlurmCluster.env`.
 from __future__ import annotations
 
 import os
+import pwd
 import shutil
 import signal
 import socket
@@ -97,6 +98,7 @@ class SlurmCluster:
         self.conf = self.base / "slurm.conf"
         self.procs: dict[str, subprocess.Popen] = {}
         self.cpus = os.cpu_count() or 1
+        self.user = pwd.getpwuid(os.getuid()).pw_name     # root here; another user runs its own jobs only
 
     # ------------------------------------------------------------------ set-up
     def env(self) -> dict:
@@ -122,8 +124,8 @@ class SlurmCluster:
         self.conf.write_text(f"""# private single-node SLURM of the tests (tests/integration/slurm_cluster.py)
 ClusterName=ccdtest
 SlurmctldHost={self.host}(127.0.0.1)
-SlurmUser=root
-SlurmdUser=root
+SlurmUser={self.user}
+SlurmdUser={self.user}
 SlurmctldPort={self.ctl_port}
 SlurmdPort={self.slurmd_port}
 AuthType=auth/munge

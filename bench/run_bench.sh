@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # make bench: the paper-preset YADE drum (centre point, steady rotation) and the LIGGGHTS peer baseline of
 # the same case, measured one after the other in ONE run on this machine, interleaved so that slow drifts of
-# a shared machine hit both: YADE 1 thread, YADE 2 threads, LIGGGHTS 1 process, ... (ROUNDS rounds).
+# a shared machine hit both: YADE 1 thread, YADE 1 thread as before the collision masks, YADE 2 threads,
+# LIGGGHTS 1 process, LIGGGHTS 2 processes (ROUNDS rounds).
 # Writes bench/results.json (via bench/summarize.py): ms per step and wall s per simulated s of every
 # sample, medians, the ratios YADE / LIGGGHTS at 1 and 2 threads/processes, YADE's engine profile, machine,
 # date and load. Installs LIGGGHTS (Debian's liggghts) only here, never for make ccd or make test.
@@ -20,12 +21,12 @@ mkdir -p "$work"
 samples="$work/samples.jsonl"
 : > "$samples"
 # YADE's steady state is built once per version of the drum code and study (cached by their hash)
-key=$(cat yade_scripts/*.py studies/acerola_ccd/study.toml studies/acerola_ccd/clump_template.json bench/drum_profile.py | sha256sum | cut -c1-12)
+key=$(cat yade_scripts/*.py studies/acerola_ccd/study.toml studies/acerola_ccd/clump_template.json | sha256sum | cut -c1-12)
 state="$work/yade_state_$key.yade.gz"
 load() { cut -d' ' -f1-3 /proc/loadavg; }
-yade_sample() {  # threads round
+yade_sample() {  # threads round [variant]
   local l; l=$(load)
-  PYTHONPATH=. /usr/bin/python3 yade_scripts/yade_job.py --threads="$1" -x bench/drum_profile.py "$state" 0.1 "$steps" \
+  PYTHONPATH=. /usr/bin/python3 yade_scripts/yade_job.py --threads="$1" -x bench/drum_profile.py "$state" 0.1 "$steps" "${3:-current}" \
     | grep '^{' | /usr/bin/python3 -c 'import json,sys
 for line in sys.stdin:
     d=json.loads(line); d.update(code="yade", round=int(sys.argv[1]), load_before=sys.argv[2]); print(json.dumps(d))' "$2" "$l" >> "$samples"
@@ -47,6 +48,7 @@ fi
 for r in $(seq 1 "$rounds"); do
   echo "bench: round $r of $rounds"
   yade_sample 1 "$r"
+  yade_sample 1 "$r" no_facet_mask
   yade_sample 2 "$r"
   peer_sample 1 "$r"
   peer_sample 2 "$r"

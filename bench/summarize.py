@@ -48,7 +48,8 @@ def aggregate(samples: list[dict]) -> dict:
     """Medians per (code, threads) and the YADE / LIGGGHTS ratios at equal threads/processes."""
     groups: dict = {}
     for s in samples:
-        groups.setdefault((s["code"], int(s["threads"])), []).append(s)
+        v = s.get("variant", "current")
+        groups.setdefault((s["code"] + ("" if v == "current" else f"_{v}"), int(s["threads"])), []).append(s)
     med = {}
     for (code, th), ss in sorted(groups.items()):
         med[f"{code}_{th}"] = {
@@ -66,7 +67,8 @@ def aggregate(samples: list[dict]) -> dict:
                                "per_simulated_second": y["wall_s_per_sim_s_median"] / p["wall_s_per_sim_s_median"]}
     by_round: dict = {}
     for s in samples:
-        by_round.setdefault((int(s["threads"]), s["round"]), {})[s["code"]] = s
+        if s.get("variant", "current") == "current":
+            by_round.setdefault((int(s["threads"]), s["round"]), {})[s["code"]] = s
     paired = {}
     for (th, rnd), pair in sorted(by_round.items()):
         if "yade" in pair and "liggghts" in pair:
@@ -74,7 +76,12 @@ def aggregate(samples: list[dict]) -> dict:
     for th, r in ratios.items():
         r["per_step_each_round"] = paired.get(th, [])
     y1, y2 = med.get("yade_1"), med.get("yade_2")
-    profile = [{k: s[k] for k in ("threads", "round", "engine_share", "interactions", "real", "collider_runs",
+    yb = med.get("yade_no_facet_mask_1")
+    masks = ({"before_ms_per_step": yb["ms_per_step_median"], "after_ms_per_step": y1["ms_per_step_median"],
+              "speedup": yb["ms_per_step_median"] / y1["ms_per_step_median"],
+              "per_round": [round(b["ms_per_step"] / a["ms_per_step"], 3) for a, b in _pairs(samples, "no_facet_mask")]}
+             if yb and y1 else None)
+    profile = [{k: s[k] for k in ("variant", "threads", "round", "engine_share", "facet_facet", "interactions", "real", "collider_runs",
                                   "n_spheres") if k in s} for s in samples if s["code"] == "yade"]
     return {
         "what": "paper-preset YADE drum (centre point, steady rotation, 627 clumps x 12 spheres) vs the LIGGGHTS "
@@ -83,8 +90,17 @@ def aggregate(samples: list[dict]) -> dict:
         "cpu": _cpu_model(), "yade": "2023.02a", "liggghts": "3.8.0 (Debian 12)",
         "medians": med, "ratio_yade_over_liggghts": ratios,
         "yade_two_thread_speedup": (y1["ms_per_step_median"] / y2["ms_per_step_median"]) if y1 and y2 else None,
+        "yade_collision_masks": masks,
         "yade_profile": profile, "samples": samples,
     }
+
+
+def _pairs(samples: list[dict], variant: str) -> list[tuple[dict, dict]]:
+    """(current, variant) YADE 1-thread samples of the same round."""
+    cur = {s["round"]: s for s in samples if s["code"] == "yade" and int(s["threads"]) == 1
+           and s.get("variant", "current") == "current"}
+    return [(cur[s["round"]], s) for s in samples if s["code"] == "yade" and s.get("variant") == variant
+            and s["round"] in cur]
 
 
 def _cpu_model() -> str:

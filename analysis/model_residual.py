@@ -95,6 +95,11 @@ def compare(df: pd.DataFrame, before: str, after: str, target_deg: float, factor
                                          else math.nan, "per_run": dict(zip(map(int, both["run"]), map(float, delta)))}}
     ch = out["change_after_minus_before"]
     ch["t"] = ch["mean"] / ch["se"] if ch["se"] and math.isfinite(ch["se"]) and ch["se"] > 0 else math.nan
+    # the runs' own standard errors of their means (time-series SEs), propagated to the mean change: with
+    # few runs the scatter of the paired differences (se above) can be far below them
+    se_runs = np.hypot(both[f"se_{before}"].to_numpy(float), both[f"se_{after}"].to_numpy(float))
+    ch["se_from_run_se"] = float(np.sqrt(np.sum(se_runs ** 2)) / len(se_runs)) if np.all(np.isfinite(se_runs)) \
+        else math.nan
     if len(centre):
         out["centre_vs_experiment"] = {
             "runs": [int(r) for r in centre["run"]], "target_deg": target_deg,

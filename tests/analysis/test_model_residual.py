@@ -68,6 +68,8 @@ def test_compare_on_the_common_runs(study):
     assert c["before"]["rmse"] == pytest.approx(math.sqrt(np.mean(res_before ** 2)))
     assert c["after"]["rmse"] == pytest.approx(1.0) and c["after"]["bias"] == pytest.approx(-1.0)
     assert c["change_after_minus_before"]["mean"] == pytest.approx(np.mean(-1.0 - res_before))
+    # fake runs have se = sd / 3 = 1/3 in both presets: sqrt(4 x 2/9) / 4
+    assert c["change_after_minus_before"]["se_from_run_se"] == pytest.approx(math.sqrt(4 * 2 / 9) / 4)
     e = c["centre_vs_experiment"]
     edem_centre = T2[T2["run"].isin([27, 28])]["phi"].mean()
     assert e["before_deg"] == pytest.approx(edem_centre - 6.0) and e["after_deg"] == pytest.approx(edem_centre - 1.0)

@@ -22,6 +22,7 @@ from analysis import paper, results
 from analysis.errors import InputError
 from analysis.response_surface import Fit, fit_quadratic, fit_terms, matrix_form, quadratic_terms, read_runs_csv, select_runs
 from analysis.study import Study, load_study
+from analysis.intervals import contiguous_ranges
 
 PAPER_BEST_RUNS = (16, 20, 25)        # paper sec. 4: best agreement, error < 1 %
 PAPER_DOMINANT = ("x3", "x4")         # paper sec. 4/5: static and rolling friction dominate
@@ -49,16 +50,7 @@ def _p(v) -> str:
 
 def run_ranges(runs: Sequence[int]) -> str:
     """[2, 3, 4, 7] -> '2-4, 7'."""
-    runs = sorted(int(r) for r in runs)
-    parts: list[str] = []
-    i = 0
-    while i < len(runs):
-        j = i
-        while j + 1 < len(runs) and runs[j + 1] == runs[j] + 1:
-            j += 1
-        parts.append(str(runs[i]) if i == j else f"{runs[i]}-{runs[j]}")
-        i = j + 1
-    return ", ".join(parts) or "none"
+    return ", ".join(contiguous_ranges(runs)) or "none"
 
 
 def md_table(headers: Sequence[str], rows: Sequence[Sequence], align: str | None = None) -> list[str]:

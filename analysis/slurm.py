@@ -46,6 +46,7 @@ from analysis.errors import InputError
 from analysis.jobtable import read_jobtable, write_jobtable
 from analysis.run_preset import load_template, preset_settings
 from analysis.study import load_study
+from analysis.intervals import contiguous_ranges
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+(,[A-Za-z0-9_.-]+)*$")     # partition list / account name
@@ -112,15 +113,7 @@ def resources(study, preset: str, shear_moduli: list[float], threads: int) -> Re
 
 def array_spec(lines: list[int]) -> str:
     """[2, 3, 4, 7, 9, 10] -> '2-4,7,9-10' (sbatch --array syntax)."""
-    out, xs = [], sorted(set(lines))
-    i = 0
-    while i < len(xs):
-        j = i
-        while j + 1 < len(xs) and xs[j + 1] == xs[j] + 1:
-            j += 1
-        out.append(str(xs[i]) if i == j else f"{xs[i]}-{xs[j]}")
-        i = j + 1
-    return ",".join(out)
+    return ",".join(contiguous_ranges(lines))
 
 
 def expand_spec(spec: str) -> list[int]:

@@ -14,6 +14,7 @@ import math
 import os
 from typing import Any
 
+from analysis.cli_common import json_safe, parse_runs
 from analysis.errors import InputError
 
 
@@ -29,35 +30,15 @@ def run(args: argparse.Namespace) -> int:
     return run_generate(args) if args.verb == "generate" else run_diagnose(args)
 
 
-def _runs_list(text: str) -> list[int]:
-    try:
-        return [int(t) for t in text.replace(";", ",").split(",") if t.strip()]
-    except ValueError:
-        raise InputError(f"--exclude {text!r}: expected run ids such as 21 or 5,21") from None
-
-
 def _diagnose_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", required=True, help="CSV: run, x1..xk (coded), response, optional order")
     p.add_argument("--json", required=True, help="output JSON report")
     p.add_argument("--response", default="phi", help="response column [deg] (default phi)")
-    p.add_argument("--exclude", default="", help="run ids left out, e.g. 21 or 5,21")
+    p.add_argument("--exclude", default="", help="run ids left out, e.g. 21 or 5,21, or * (the inconsistent=1 runs)")
     p.add_argument("--figures", default=None, help="directory for residual plots (PNG)")
     p.add_argument("--alpha", type=float, default=0.05, help="family-wise error rate over all candidates")
     p.add_argument("--mc", type=int, default=4000, help="Monte-Carlo draws calibrating the scan")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte-Carlo calibration")
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-safe: NaN/inf -> None, numpy scalars -> Python."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def run_diagnose(args: argparse.Namespace) -> int:
@@ -76,14 +57,14 @@ def run_diagnose(args: argparse.Namespace) -> int:
         if vals.isna().any():
             i = int(vals.isna().to_numpy().nonzero()[0][0])
             raise InputError(f"{args.data}: row {i + 1}, column 'order': {str(df['order'].iloc[i])!r} is not a number")
-    report, ctx = run_diagnosis(df, args.response, _runs_list(args.exclude), args.alpha, args.mc,
+    report, ctx = run_diagnosis(df, args.response, parse_runs(args.exclude.replace(";", ","), df, "--exclude"), args.alpha, args.mc,
                                 args.seed, where=args.data)
     report["data"] = args.data
     if args.figures:
         report["figures"] = write_figures(args.figures, report, ctx)
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as fh:
-        json.dump(_clean(report), fh, indent=1)
+        json.dump(json_safe(report), fh, indent=1)
     e = report["effect"]
     b, a = report["baseline"], report["augmented"]
     what = e["kind"] + (f" {','.join(e['factors'])}" if e.get("factors") else "") \

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import time
 
 from analysis import model_residual as mr
+from analysis.cli_common import json_safe
 from analysis.study import load_study
 
 
@@ -18,16 +18,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--after", default="paper_lever", help="preset of the model with the added effect")
     p.add_argument("--factor", default="x4", help="coded factor on the figure's residual panel")
     p.add_argument("--out", default=None, help="output folder (default <study>/report/model_loop)")
-
-
-def _clean(o):
-    if isinstance(o, float):
-        return None if not math.isfinite(o) else round(o, 4)
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(out, exist_ok=True)
     path = os.path.join(out, "loop.json")
     with open(path + ".tmp", "w", encoding="utf-8") as f:
-        json.dump(_clean(res), f, indent=1)
+        json.dump(json_safe(res), f, indent=1)
         f.write("\n")
     os.replace(path + ".tmp", path)
     fig = mr.residual_figure(df, [args.before, args.after], args.factor, os.path.join(out, "residual.png"))

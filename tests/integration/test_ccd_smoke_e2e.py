@@ -43,6 +43,14 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps     # no finished run was touched
     conf = subprocess.run(["make", "-s", "confirm", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
+    if conf.returncode == 2:
+        # a legitimate answer on a noisy smoke surface (e.g. a constant reduced model far from 52.6): one line,
+        # nothing simulated; the confirmation itself is then checked by tests/analysis/test_confirm.py
+        err = [ln for ln in conf.stderr.splitlines() if ln.strip() and not ln.startswith("make")]
+        assert len(err) == 1 and "confirm:" in err[0] and "Traceback" not in conf.stderr, conf.stderr[-2000:]
+        assert not (study / "runs" / "smoke" / "confirm01").exists()
+        print(f"make confirm on the smoke surface: {err[0]}")
+        return
     assert conf.returncode == 0, (conf.stdout + conf.stderr)[-3000:]
     plan = json.loads((study / "runs" / "smoke" / "confirm.json").read_text())
     summ = json.loads((study / "runs" / "smoke" / "confirm01" / "summary.json").read_text())

@@ -152,3 +152,35 @@ def patch_wall_contacts(wall_ids, eta: float, wall_gamma_yade: float = 0.0) -> i
                 inter.phys.adhesionForce = 4.0 * math.pi * r * wall_gamma_yade
                 n += 1
     return n
+
+
+def apply_object_rolling_torques(mu_r: float, dt: float) -> int:
+    """Eq. 7 as the paper writes it (EDEM's constant directional torque): each particle gets
+    tau = -mu_r sum_c(R_c |Fn_c|) omega/|omega|, with R_c the contact point's distance from the particle's
+    centre of mass and omega the particle's *own* angular velocity (not the relative rotation YADE's Mindlin
+    law resists). Call every step between the InteractionLoop and NewtonIntegrator (a PyRunner with
+    iterPeriod=1), with YADE's rolling spring off (eta = krot = 0). The torque is capped so that one step
+    cannot reverse the spin (|tau| <= I_min |omega| / dt), which stops the chatter of a constant torque at
+    rest. Particles are clumps (or standalone spheres); walls get nothing. Returns the number of particles
+    torqued. SI units."""
+    acc: dict[int, float] = {}
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        cp, fn = i.geom.contactPoint, i.phys.normalForce.norm()
+        for bid in (i.id1, i.id2):
+            b = O.bodies[bid]
+            if not isinstance(b.shape, Sphere):
+                continue
+            pid = b.clumpId if b.isClumpMember else bid
+            acc[pid] = acc.get(pid, 0.0) + (cp - O.bodies[pid].state.pos).norm() * fn
+    n = 0
+    for pid, lever_force in acc.items():
+        st = O.bodies[pid].state
+        w = st.angVel.norm()
+        if w <= 0.0:
+            continue
+        tau = min(mu_r * lever_force, min(st.inertia) * w / dt)
+        O.forces.addT(pid, -tau * st.angVel / w)
+        n += 1
+    return n

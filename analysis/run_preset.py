@@ -24,6 +24,9 @@ DEFAULTS: dict[str, object] = {
     "restitution_convention": "exact",   # 'exact' (rebound e as asked, as EDEM), 'paper' (Eqs. 4, 6 betas), 'yade'
     "rolling_lever": "sphere",           # Eq. 7's R_i: 'sphere' = member radius (YADE); 'particle' = mean
                                          # distance of the clump surface from its centre of mass (EDEM's R_i)
+    "rolling_model": "relative",         # 'relative': YADE's rolling spring on the relative rotation, capped at
+                                         # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
+                                         # rotation, R_i per contact (contact_model.apply_object_rolling_torques)
     "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
     "fill_max_failures": 3000,           # consecutive rejected tries that end a round
     "fill_settle_time": 0.08,            # s of settling between rounds
@@ -88,6 +91,11 @@ def preset_settings(study: Study, name: str) -> dict:
         raise InputError(f"{src}: dt_fraction = {s['dt_fraction']!r} above 0.5 of the Rayleigh time is unstable")
     if s["rolling_lever"] not in ("sphere", "particle"):
         raise InputError(f"{src}: rolling_lever = {s['rolling_lever']!r} (allowed: 'sphere', 'particle')")
+    if s["rolling_model"] not in ("relative", "object"):
+        raise InputError(f"{src}: rolling_model = {s['rolling_model']!r} (allowed: 'relative', 'object')")
+    if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
+        raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
+                         f"at 'sphere' (it is {s['rolling_lever']!r})")
     if s["restitution_convention"] not in ("exact", "paper", "yade"):
         raise InputError(f"{src}: restitution_convention = {s['restitution_convention']!r} (allowed: 'exact', 'paper', 'yade')")
     if s["wall_friction"] is not None:

@@ -13,7 +13,7 @@ import sys
 import time
 
 import numpy as np
-from yade import O
+from yade import InteractionLoop, O, PyRunner
 
 from analysis import angle as angle_mod
 from analysis import run_files
@@ -91,8 +91,17 @@ class DrumRun:
         if pr["rolling_lever"] == "particle":
             self.rolling_lever_factor = mean_surface_lever(spheres[:, :3], spheres[:, 3]) / self.radius
         p_roll = dict(p, rolling_friction=p["rolling_friction"] * self.rolling_lever_factor)
+        if pr["rolling_model"] == "object":      # Eq. 7 on each particle's own rotation; YADE's spring off
+            p_roll["rolling_friction"] = 0.0
         O.engines = scene.engines(p_roll, self.radius, self.mass * 9.81, verlet, pr["restitution_convention"],
                                   dt=O.dt, inertia=float(min(tpl["principal_inertia"])), frict_angle=matcher)
+        if pr["rolling_model"] == "object":
+            at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
+            O.engines = O.engines[:at] + [PyRunner(
+                command=("import yade_scripts.contact_model as _cm; "
+                         f"_cm.apply_object_rolling_torques({float(p['rolling_friction'])!r}, O.dt)"),
+                iterPeriod=1, label="object_rolling")] + O.engines[at:]
+            print("drum: rolling model 'object': Eq. 7 on each particle's own rotation, R_i per contact", flush=True)
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)
         self.sample_steps = max(1, int(round(pr["sample_interval"] / O.dt)))

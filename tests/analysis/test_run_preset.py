@@ -31,6 +31,8 @@ def _study_with(tmp_path, extra):
     ("dt_fraction = 0.9", "unstable"),
     ("restitution_convention = 'edem'", "allowed: 'exact', 'paper', 'yade'"),
     ("rolling_lever = 'centroid'", "allowed: 'sphere', 'particle'"),
+    ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
+    ("rolling_model = 'object'\nrolling_lever = 'particle'", "each contact's own lever"),
     ("wall_friction = -0.1", "outside the allowed range"),
     ("colour = 3", "unknown key 'colour'"),
     ("sample_interval = 'fast'", "sample_interval = 'fast' must be a number"),

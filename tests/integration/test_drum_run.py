@@ -34,6 +34,7 @@ measure_max_time = 0.14
 target_se_deg = 2.0
 """
 MULTI_ROUND_FILL = TINY.replace("[presets.tinyrun]", "[presets.tinyfill]") + "fill_max_failures = 20\n"
+OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'rolling_model = "object"\n'
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,7 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING)
     table = base / "jobs.table"
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
@@ -120,3 +121,24 @@ def test_fill_in_several_rounds_places_every_particle(tiny_run):
     assert len(rounds) >= 2 and rounds[-1].split(":")[2].strip().startswith("20/20"), rounds
     s = run_files.read_summary(str(study / "runs" / "tinyfill" / "run27"))
     assert s is not None and s["n_particles"] == 20 and s["failure"] is None
+
+
+def test_object_rolling_model_runs_and_is_recorded(tiny_run):
+    """rolling_model = 'object' (Eq. 7 on each particle's own rotation, a PyRunner every step) runs a whole
+    drum run; the summary records the model and the torques act (the particles' spin is damped: checked in
+    tests/physics/test_object_rolling.py against closed forms)."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    table = study.parent / "object.table"
+    table.write_text(
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
+        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyobject' '{study}'\n")
+    env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
+    proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
+                           os.path.join(ROOT, "yade_scripts", "drum.py")],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    assert "rolling model 'object'" in proc.stdout
+    s = run_files.read_summary(str(study / "runs" / "tinyobject" / "run27"))
+    assert s is not None and s["failure"] is None and s["preset_settings"]["rolling_model"] == "object"
+    assert s["angle"]["mean_deg"] is not None

@@ -27,6 +27,7 @@ DEFAULTS: dict[str, object] = {
     "rolling_model": "relative",         # 'relative': YADE's rolling spring on the relative rotation, capped at
                                          # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
                                          # rotation, R_i per contact (contact_model.apply_object_rolling_torques)
+    "object_rolling_every": 10,          # 'object': steps between updates of the (held) torques
     "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
     "fill_max_failures": 3000,           # consecutive rejected tries that end a round
     "fill_settle_time": 0.08,            # s of settling between rounds
@@ -93,6 +94,9 @@ def preset_settings(study: Study, name: str) -> dict:
         raise InputError(f"{src}: rolling_lever = {s['rolling_lever']!r} (allowed: 'sphere', 'particle')")
     if s["rolling_model"] not in ("relative", "object"):
         raise InputError(f"{src}: rolling_model = {s['rolling_model']!r} (allowed: 'relative', 'object')")
+    if isinstance(s["object_rolling_every"], bool) or not isinstance(s["object_rolling_every"], int) \
+            or s["object_rolling_every"] < 1:
+        raise InputError(f"{src}: object_rolling_every = {s['object_rolling_every']!r} must be an integer >= 1")
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from yade import (FrictMat, Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop, MatchMaker,
+from yade import (FrictMat, Vector3, Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop, MatchMaker,
                   Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin, O, Sphere)
 
 from analysis import contact_params as cp
@@ -154,13 +154,15 @@ def patch_wall_contacts(wall_ids, eta: float, wall_gamma_yade: float = 0.0) -> i
     return n
 
 
-def apply_object_rolling_torques(mu_r: float, dt: float) -> int:
+def apply_object_rolling_torques(mu_r: float, dt: float, every: int = 1) -> int:
     """Eq. 7 as the paper writes it (EDEM's constant directional torque): each particle gets
     tau = -mu_r sum_c(R_c |Fn_c|) omega/|omega|, with R_c the contact point's distance from the particle's
     centre of mass and omega the particle's *own* angular velocity (not the relative rotation YADE's Mindlin
-    law resists). Call every step between the InteractionLoop and NewtonIntegrator (a PyRunner with
-    iterPeriod=1), with YADE's rolling spring off (eta = krot = 0). The torque is capped so that one step
-    cannot reverse the spin (|tau| <= I_min |omega| / dt), which stops the chatter of a constant torque at
+    law resists). Call between the InteractionLoop and NewtonIntegrator (a PyRunner with iterPeriod=every),
+    with YADE's rolling spring off (eta = krot = 0). every = 1: a one-step torque (O.forces.addT);
+    every = N > 1: a permanent torque (O.forces.setPermT) held for the next N steps, then recomputed (the Python
+    loop over the contacts is the cost). The torque is capped so that it cannot reverse the spin before the
+    next update (|tau| <= I_min |omega| / (every dt)), which also stops the chatter of a constant torque at
     rest. Particles are clumps (or standalone spheres); walls get nothing. Returns the number of particles
     torqued. SI units."""
     acc: dict[int, float] = {}
@@ -175,12 +177,23 @@ def apply_object_rolling_torques(mu_r: float, dt: float) -> int:
             pid = b.clumpId if b.isClumpMember else bid
             acc[pid] = acc.get(pid, 0.0) + (cp - O.bodies[pid].state.pos).norm() * fn
     n = 0
+    held = _PERMANENT_TORQUES
+    for pid in [k for k in held if k not in acc]:      # contacts gone (or another scene): release the torque
+        held.discard(pid)
+        if pid < len(O.bodies) and O.bodies[pid] is not None:
+            O.forces.setPermT(pid, Vector3.Zero)
     for pid, lever_force in acc.items():
         st = O.bodies[pid].state
         w = st.angVel.norm()
-        if w <= 0.0:
-            continue
-        tau = min(mu_r * lever_force, min(st.inertia) * w / dt)
-        O.forces.addT(pid, -tau * st.angVel / w)
-        n += 1
+        tau = min(mu_r * lever_force, min(st.inertia) * w / (every * dt)) if w > 0.0 else 0.0
+        torque = -tau * st.angVel / w if w > 0.0 else Vector3.Zero
+        if every == 1:
+            O.forces.addT(pid, torque)
+        else:
+            O.forces.setPermT(pid, torque)
+            held.add(pid)
+        n += int(w > 0.0)
     return n
+
+
+_PERMANENT_TORQUES: set = set()     # bodies holding a permanent torque from apply_object_rolling_torques

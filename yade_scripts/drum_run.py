@@ -99,8 +99,9 @@ class DrumRun:
             at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
             O.engines = O.engines[:at] + [PyRunner(
                 command=("import yade_scripts.contact_model as _cm; "
-                         f"_cm.apply_object_rolling_torques({float(p['rolling_friction'])!r}, O.dt)"),
-                iterPeriod=1, label="object_rolling")] + O.engines[at:]
+                         f"_cm.apply_object_rolling_torques({float(p['rolling_friction'])!r}, O.dt, "
+                         f"{int(pr['object_rolling_every'])})"),
+                iterPeriod=int(pr["object_rolling_every"]), label="object_rolling")] + O.engines[at:]
             print("drum: rolling model 'object': Eq. 7 on each particle's own rotation, R_i per contact", flush=True)
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)

@@ -32,6 +32,7 @@ def _study_with(tmp_path, extra):
     ("restitution_convention = 'edem'", "allowed: 'exact', 'paper', 'yade'"),
     ("rolling_lever = 'centroid'", "allowed: 'sphere', 'particle'"),
     ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
+    ("object_rolling_every = 0", "object_rolling_every = 0 must be an integer >= 1"),
     ("rolling_model = 'object'\nrolling_lever = 'particle'", "each contact's own lever"),
     ("wall_friction = -0.1", "outside the allowed range"),
     ("colour = 3", "unknown key 'colour'"),

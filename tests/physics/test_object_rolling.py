@@ -21,13 +21,13 @@ MU_R = 0.125
 R = sc.RADIUS
 
 
-def _scene(static_friction: float = 0.5):
+def _scene(static_friction: float = 0.5, every: int = 1):
     p = sc.params(rolling_friction=0.0, interface_energy=0.0,      # YADE's rolling spring off
                   static_friction=static_friction)
     mat, wall = sc.scene(p, "exact", gravity=(0, 0, -9.81), dt_fraction=0.2)
     builtins.cm = cm                                               # PyRunner commands run in builtins' scope
-    O.engines = O.engines[:3] + [PyRunner(command=f"cm.apply_object_rolling_torques({MU_R}, O.dt)",
-                                          iterPeriod=1)] + O.engines[3:]
+    O.engines = O.engines[:3] + [PyRunner(command=f"cm.apply_object_rolling_torques({MU_R}, O.dt, {every})",
+                                          iterPeriod=every)] + O.engines[3:]
     return mat, sc.floor(wall)
 
 
@@ -46,8 +46,10 @@ def _inertia_z(body: int) -> float:
     return sum(rot[2, k] ** 2 * st.inertia[k] for k in range(3))
 
 
-def test_sphere_spin_decays_at_mu_r_r_fn_over_i():
-    mat, floor = _scene()
+@pytest.mark.parametrize("every", [1, 10])
+def test_sphere_spin_decays_at_mu_r_r_fn_over_i(every):
+    """every = 10: a permanent torque refreshed every 10 steps gives the same decay."""
+    mat, floor = _scene(every=every)
     s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
     O.run(3000, True)
     fn = O.interactions[floor, s].phys.normalForce.norm()
@@ -56,8 +58,9 @@ def test_sphere_spin_decays_at_mu_r_r_fn_over_i():
     assert rate == pytest.approx(MU_R * R * fn / O.bodies[s].state.inertia[2], rel=2e-3)
 
 
-def test_clump_spin_uses_the_distance_from_the_clump_centre_and_stops_without_chatter():
-    mat, floor = _scene(static_friction=0.0)   # off-axis contacts: Coulomb friction would brake the spin too
+@pytest.mark.parametrize("every", [1, 10])
+def test_clump_spin_uses_the_distance_from_the_clump_centre_and_stops_without_chatter(every):
+    mat, floor = _scene(static_friction=0.0, every=every)   # off-axis contacts: Coulomb friction would brake it too
     cid, members = O.bodies.appendClumped([utils.sphere((-R, 0, R * 0.999), R, material=mat),
                                            utils.sphere((R, 0, R * 0.999), R, material=mat)])
     O.run(4000, True)

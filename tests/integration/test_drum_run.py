@@ -103,19 +103,25 @@ def test_a_finished_run_is_not_recomputed(tiny_run):
     assert (folder / "summary.json").read_bytes() == before
 
 
+def _centre_run(study, preset: str) -> subprocess.CompletedProcess:
+    """Run 27 (centre point) of ``preset`` through the launcher, as yade-batch would start it."""
+    table = study.parent / f"{preset}.table"
+    table.write_text(
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
+        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 '{preset}' '{study}'\n")
+    env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
+    proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
+                           os.path.join(ROOT, "yade_scripts", "drum.py")],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    return proc
+
+
 def test_fill_in_several_rounds_places_every_particle(tiny_run):
     """A round of random addition stops after fill_max_failures rejections; the rest is added above the
     settled bed in later rounds (the path a full 627-particle drum takes)."""
     _, folder = tiny_run
     study = folder.parents[2]
-    table = study.parent / "fill.table"
-    table.write_text(
-        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
-        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyfill' '{study}'\n")
-    env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
-    proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
-                           os.path.join(ROOT, "yade_scripts", "drum.py")],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = _centre_run(study, "tinyfill")
     assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
     rounds = [ln for ln in proc.stdout.splitlines() if ln.startswith("drum: fill round")]
     assert len(rounds) >= 2 and rounds[-1].split(":")[2].strip().startswith("20/20"), rounds
@@ -129,14 +135,7 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     tests/physics/test_object_rolling.py against closed forms)."""
     _, folder = tiny_run
     study = folder.parents[2]
-    table = study.parent / "object.table"
-    table.write_text(
-        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
-        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyobject' '{study}'\n")
-    env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
-    proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
-                           os.path.join(ROOT, "yade_scripts", "drum.py")],
-                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = _centre_run(study, "tinyobject")
     assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
     assert "rolling model 'object'" in proc.stdout
     s = run_files.read_summary(str(study / "runs" / "tinyobject" / "run27"))

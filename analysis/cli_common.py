@@ -10,7 +10,7 @@ from analysis.errors import InputError
 
 
 def parse_runs(text: str | None, df: pd.DataFrame | None = None, flag: str = "--exclude") -> list[int]:
-    """'21' or '1,2,21' -> ints; '*' (or 'inconsistent') -> the runs flagged inconsistent=1 in ``df``."""
+    """'21', '1,2,21' or '9,13-26' -> ints; '*' (or 'inconsistent') -> the runs flagged inconsistent=1 in ``df``."""
     if not text:
         return []
     out: list[int] = []
@@ -23,9 +23,14 @@ def parse_runs(text: str | None, df: pd.DataFrame | None = None, flag: str = "--
             out += [int(r) for r in df.loc[pd.to_numeric(df["inconsistent"], errors="coerce") == 1, "run"]]
             continue
         try:
-            out.append(int(tok))
+            a, _, b = tok.partition("-")
+            lo, hi = int(a), int(b or a)
         except ValueError:
-            raise InputError(f"{flag}: {tok!r} is not a run id (expected integers like 21 or 1,2,21, or '*')") from None
+            raise InputError(f"{flag}: {tok!r} is not a run id (expected integers like 21, 1,2,21 or 13-26, "
+                             "or '*')") from None
+        if hi < lo:
+            raise InputError(f"{flag}: {tok!r}: the range runs backwards")
+        out += range(lo, hi + 1)
     return sorted(set(out))
 
 

@@ -49,7 +49,7 @@ def run_diagnose(args: argparse.Namespace) -> int:
     if args.mc < 99:
         raise InputError(f"--mc {args.mc}: need at least 99 Monte-Carlo draws")
     import pandas as pd
-    df = read_runs_csv(args.data, args.response)
+    df = read_runs_csv(args.data, args.response, missing_response=True)
     if "run" not in df.columns:
         raise InputError(f"{args.data}: missing column 'run' (columns: {', '.join(df.columns)})")
     if "order" in df.columns:

@@ -7,7 +7,7 @@ import json
 from analysis.cli_common import parse_runs, parse_terms
 from analysis.errors import InputError
 from analysis.response_surface import (backward_eliminate, factor_columns, fit_terms, quadratic_terms,
-                                       read_runs_csv, select_runs)
+                                       read_runs_csv, require_response, select_runs)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,9 +27,10 @@ def fit_from_args(args: argparse.Namespace):
     """Read the CSV and fit as the flags say; returns (fit, data, full-model fit or None)."""
     if not 0 < args.alpha < 1:
         raise InputError(f"--alpha {args.alpha!r}: must be in (0, 1)")
-    df = read_runs_csv(args.data, args.response)
+    df = read_runs_csv(args.data, args.response, missing_response=True)
     exclude = parse_runs(args.exclude, df)
     sub = select_runs(df, exclude)
+    require_response(sub, args.response, args.data)
     factors = factor_columns(df)
     start = parse_terms(getattr(args, "terms", None)) or quadratic_terms(factors)
     where = f"{args.data}"

@@ -28,7 +28,7 @@ from scipy import stats
 
 from analysis.effects import KIND_ORDER, Candidate, all_candidates
 from analysis.errors import InputError
-from analysis.response_surface import (Fit, backward_eliminate, factor_columns, fit_quadratic,
+from analysis.response_surface import (Fit, backward_eliminate, factor_columns, fit_quadratic, require_response,
                                        fit_terms, model_matrix, quadratic_terms, select_runs)
 
 ALIAS_CORR = 0.99        # |corr| of regressors after the model at or above which the design cannot separate them
@@ -39,8 +39,10 @@ RIVAL_CORR = 0.5         # |corr| after the model from which two candidates comp
 
 
 # ---------------------------------------------------------------- input
-def check_data(df: pd.DataFrame, response: str, where: str = "data") -> list[str]:
-    """Check run ids, factor columns x1..xk (2 <= k <= 6) and the response; return the factors."""
+def check_data(df: pd.DataFrame, response: str, where: str = "data", exclude: Sequence[int] = ()) -> list[str]:
+    """Check run ids, factor columns x1..xk (2 <= k <= 6) and the response; return the factors.
+
+    Rows of ``exclude``d runs may lack a response (a run that failed or never ran)."""
     cols = ", ".join(map(str, df.columns))
     if "run" not in df.columns:
         raise InputError(f"{where}: missing column 'run' (columns: {cols})")
@@ -57,6 +59,9 @@ def check_data(df: pd.DataFrame, response: str, where: str = "data") -> list[str
     for c in ["run"] + factors + [response] + (["order"] if "order" in df.columns else []):
         vals = pd.to_numeric(df[c], errors="coerce")
         bad = vals.isna() | ~np.isfinite(vals.astype(float))
+        if c == response:
+            require_response(df[~pd.to_numeric(df["run"], errors="coerce").isin(list(exclude))], response, where)
+            continue
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
             raise InputError(f"{where}: row {i + 1}, column '{c}': {str(df[c].iloc[i])!r} is not a finite number")
@@ -65,6 +70,11 @@ def check_data(df: pd.DataFrame, response: str, where: str = "data") -> list[str
 
 def _n_full(k: int) -> int:
     return 1 + 2 * k + k * (k - 1) // 2
+
+
+def min_runs(k: int) -> int:
+    """Fewest runs :func:`diagnose` accepts for ``k`` factors: the full quadratic's coefficients + 2."""
+    return _n_full(k) + 2
 
 
 # ---------------------------------------------------------------- linear algebra of added variables
@@ -320,10 +330,10 @@ def run_diagnosis(df: pd.DataFrame, response: str = "phi", exclude: Sequence[int
                   alpha: float = 0.05, n_mc: int = 4000, seed: int = 0, fit_alpha: float = 0.1,
                   where: str = "data", test_base: str = "full") -> tuple[dict[str, Any], dict[str, Any]]:
     """As :func:`diagnose`; also returns the fits and data (keys base_fit, aug_fit, sub, mask)."""
-    factors = check_data(df, response, where)
+    factors = check_data(df, response, where, exclude)
     df = df.copy()
     for c in ["run"] + factors + [response] + (["order"] if "order" in df.columns else []):
-        df[c] = pd.to_numeric(df[c]).astype(float)
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     if (df["run"] != df["run"].round()).any() or df["run"].duplicated().any():
         raise InputError(f"{where}: column 'run' must hold distinct integer run ids")
     df["run"] = df["run"].astype(int)
@@ -331,9 +341,9 @@ def run_diagnosis(df: pd.DataFrame, response: str = "phi", exclude: Sequence[int
         df["order"] = np.arange(1, len(df) + 1, dtype=float)
     sub = select_runs(df, exclude)
     k, n = len(factors), len(sub)
-    if n < _n_full(k) + 2:
+    if n < min_runs(k):
         raise InputError(f"{where}: {n} runs: the full quadratic in {k} factors has {_n_full(k)} coefficients; "
-                         f"need at least {_n_full(k) + 2} runs to fit and test it")
+                         f"need at least {min_runs(k)} runs to fit and test it")
     base = fit_quadratic(sub, factors, response, alpha=fit_alpha)
     base_terms = base.term_names
     runs = sub["run"].to_numpy(int)

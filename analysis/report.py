@@ -553,6 +553,81 @@ def section_confirmation(c: Context) -> list[str]:
     return lines + [""]
 
 
+# ----------------------------------------------------------------------------- residual diagnosis
+DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's default)
+DIAG_MC = 4000         # its draws (the CLI's default)
+
+
+def diagnosis_frame(df: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
+    """The runs the surface is fitted on (run, x.., phi), with ``order`` = the order they were run in.
+
+    Run order is the rank of each summary's date (ties: run id); failed runs and runs without
+    an angle are left out, as in :func:`fit_surface`."""
+    excl = results.fit_exclusions(df)
+    d = df[~df["run"].isin(list(excl))].copy()
+    d = d.sort_values(["date", "run"], kind="stable")
+    d["order"] = np.arange(1, len(d) + 1, dtype=float)
+    return d.sort_values("run")[["run"] + factors + ["phi", "order"]].reset_index(drop=True)
+
+
+def _diag_row(label: str, rep: dict) -> list:
+    e, b, a = rep["effect"], rep["baseline"], rep["augmented"]
+    what = e["kind"] + (f" {', '.join(e['factors'])}" if e.get("factors") else "") \
+        + (f" (run {', '.join(map(str, e['runs']))})" if e.get("runs") else "") \
+        + (f" at {e['level']:+.3g}" if e.get("level") is not None else "")
+    return [label, rep["n_runs"], what, _p(e.get("p_value")), f"{b['rmse']:.2f} -> {a['rmse']:.2f}",
+            f"{b['loo_rmse']:.2f} -> {a['loo_rmse']:.2f}", f"{b['max_abs']:.2f} -> {a['max_abs']:.2f}"]
+
+
+def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
+    """``analysis diagnose`` on the YADE runs beside the same search on the paper's Table 2.
+
+    Writes ``diagnosis.json`` (and ``residuals_before_after.png``) into the report folder when
+    enough runs exist for the full quadratic to be fitted and tested."""
+    from analysis.cli_diagnose import write_figures
+    from analysis.cli_common import json_safe
+    from analysis.diagnosis import min_runs, run_diagnosis
+    from analysis.run_files import write_text_atomic
+    import json
+    k = len(c.study.factor_keys)
+    need = min_runs(k)
+    lines = ["## Residual diagnosis: what the quadratic cannot hold", "",
+             "`python3 -m analysis diagnose` on the runs the surface is fitted on (run order = the order the runs "
+             "finished): the full quadratic with the paper's elimination, then a search of its residuals for a "
+             "cubic term, a threshold (regime change), drift with run order, an outlier run or an effect the design "
+             "aliases with a model term, each by an added-variable t test calibrated by Monte Carlo to a "
+             f"family-wise error of 5 %; the winner is added only if the leave-one-out RMSE drops. Errors in deg, "
+             "before -> after, on the same runs.", ""]
+    t2 = c.table2[["run"] + c.study.factor_keys + ["phi"]].copy()
+    rows = [_diag_row("paper's Table 2 (EDEM), all runs", run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED,
+                                                                         where="table2.csv")[0]),
+            _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", (PAPER_RUN21_REMOVED,), 0.05,
+                                                                        DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
+    d = diagnosis_frame(c.df, c.study.factor_keys)
+    mine = None
+    if len(d) >= need:
+        mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
+        mine["data"] = f"results.csv (preset {c.preset}, {len(d)} runs)"
+        rows.insert(0, _diag_row(f"YADE (this project, preset `{c.preset}`)", mine))
+        write_text_atomic(c.out / "diagnosis.json", json.dumps(json_safe(mine), indent=1) + "\n")
+        if with_figures:
+            c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), mine, ctx)[0])
+    lines += md_table(["data", "n", "effect found", "p (family-wise)", "RMSE", "leave-one-out RMSE", "max abs residual"],
+                      rows, "lrllrrr")
+    if mine is None:
+        for stale in ("diagnosis.json", "residuals_before_after.png"):      # from an earlier, fuller run set
+            (c.out / stale).unlink(missing_ok=True)
+        lines += ["", f"The YADE runs are not diagnosed yet: {len(d)} usable runs, the search needs at least {need} "
+                  f"(the full quadratic in {k} factors has {need - 2} coefficients).", ""]
+        return lines
+    e = mine["effect"]
+    lines += ["", f"YADE: {e.get('detail', e['kind'])}.", "",
+              "Candidates tested (best of each kind): " + "; ".join(
+                  f"{s['kind']} {s['best']['name']} p = {_p(s['p_family'])}" for s in mine["candidates"] if "best" in s)
+              + ". Full record: [diagnosis.json](diagnosis.json).", ""]
+    return lines
+
+
 def _picks(c: Context) -> list[tuple[str, int, float, Path | None]]:
     d = c.df[np.isfinite(c.df["phi"]) & c.df["status"].isin(["ok", "inconsistent"])].copy()
     if not len(d):
@@ -612,6 +687,10 @@ def section_figures(c: Context) -> list[str]:
         lines += [f"![cross sections]({F['cross']})", "",
                   f"Cross-sections at the end of the run, like the paper's Figure 2: (a) closest to {c.target:g} deg, "
                   f"(b) farthest. Originals: {links or 'none'}.", ""]
+    if "diagnosis" in F:
+        lines += [f"![residual diagnosis]({F['diagnosis']})", "", "Residuals of the quadratic (open circles) and "
+                  "of the quadratic plus the effect the diagnosis found (red) against each coded factor and the run "
+                  "order, and their normal QQ plot.", ""]
     if "timeseries" in F:
         lines += [f"![time series]({F['timeseries']})", "", "Free-surface angle (blue) and centre-of-mass angle "
                   "(grey) of every run; shaded: settle (grey), spin-up (orange), measure (green); red = the run's "
@@ -671,7 +750,8 @@ def write_report(study_dir: str | Path, preset: str, out_dir: str | Path | None 
         make_figures(c)
     cal_lines, _ = section_calibration(c, n_starts)
     md = (section_header(c) + section_answers(c) + section_table2(c) + section_surface(c) + cal_lines
-          + section_confirmation(c) + section_figures(c) + section_provenance(c))
+          + section_confirmation(c) + section_diagnosis(c, with_figures) + section_figures(c)
+          + section_provenance(c))
     path = c.out / "report.md"
     tmp = path.with_name(f"report.md.tmp{os.getpid()}")
     tmp.write_text("\n".join(md), encoding="utf-8")

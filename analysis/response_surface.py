@@ -226,6 +226,21 @@ def backward_eliminate(df: pd.DataFrame, terms: list[str], response: str = "phi"
     return current
 
 
+def require_response(df: pd.DataFrame, response: str, where: str = "data") -> None:
+    """Every row of ``df`` has a finite ``response``; else one line naming the runs and the fix."""
+    vals = pd.to_numeric(df[response], errors="coerce")
+    bad = vals.isna() | ~np.isfinite(vals.astype(float))
+    if not bad.any():
+        return
+    if "run" in df.columns:
+        from analysis.intervals import contiguous_ranges
+        spec = ",".join(contiguous_ranges(df.loc[bad, "run"]))
+        raise InputError(f"{where}: no {response} for run(s) {spec.replace(',', ', ')}: leave them out with "
+                         f"--exclude {spec}")
+    i = int(np.flatnonzero(bad.to_numpy())[0])
+    raise InputError(f"{where}: row {i + 1}, column '{response}' is not a finite number")
+
+
 def select_runs(df: pd.DataFrame, exclude: Sequence[int] = ()) -> pd.DataFrame:
     """``df`` without the runs whose 'run' id is in ``exclude`` (unknown ids are an error)."""
     exclude = [int(r) for r in exclude]
@@ -274,8 +289,11 @@ def matrix_form(fit: Fit) -> tuple[float, np.ndarray, np.ndarray]:
     return float(fit.terms.get("Intercept", 0.0)), b, B
 
 
-def read_runs_csv(path: str, response: str = "phi") -> pd.DataFrame:
-    """Read a runs CSV (columns run?, x1..xk, response); checks the columns are numeric."""
+def read_runs_csv(path: str, response: str = "phi", missing_response: bool = False) -> pd.DataFrame:
+    """Read a runs CSV (columns run?, x1..xk, response); checks the columns are numeric.
+
+    ``missing_response``: rows may lack the response (NaN: runs that failed or never ran, as in a
+    collected results.csv); check the rows kept with :func:`require_response`."""
     import os
     if not os.path.isfile(path):
         raise InputError(f"{path}: no such file")
@@ -293,6 +311,8 @@ def read_runs_csv(path: str, response: str = "phi") -> pd.DataFrame:
     for c in cols:
         vals = pd.to_numeric(df[c], errors="coerce")
         bad = vals.isna() | ~np.isfinite(vals.astype(float))
+        if c == response and missing_response:
+            bad &= df[c].notna() & (df[c].astype(str).str.strip().str.lower() != "nan")
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
             raise InputError(f"{path}: row {i + 1}, column '{c}': {str(df[c].iloc[i])!r} is not a finite number")

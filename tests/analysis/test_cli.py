@@ -134,3 +134,24 @@ def test_calibrate_and_paper(tmp_path, capsys):
     assert r.returncode == 0, r.stderr
     assert "0.137" in r.stdout and "x2:x5" in r.stdout
     assert (tmp_path / "paper" / "paper_comparison.md").is_file()
+
+
+def test_results_csv_with_runs_not_yet_done(tmp_path, capsys):
+    """A collected results.csv has empty angles for missing/failed runs: named, with the --exclude to use."""
+    df = pd.read_csv(T2, comment="#")
+    df.loc[df.run.isin([4, 9, 10, 11]), "phi"] = np.nan               # written as empty cells
+    p = tmp_path / "results.csv"
+    df.to_csv(p, index=False)
+    for verb in (("fit",), ("diagnose", "--json", tmp_path / "d.json")):
+        r = inproc(capsys, *verb, "--data", p)
+        assert_clean_error(r, "no phi for run(s) 4, 9-11", "--exclude 4,9-11")
+    r = inproc(capsys, "fit", "--data", p, "--exclude", "4,9-11")
+    assert r.returncode == 0, r.stderr
+    assert "n = 24 runs (excluded 4,9,10,11)" in r.stdout
+    r = inproc(capsys, "diagnose", "--data", p, "--exclude", "4,9-11", "--json", tmp_path / "d.json", "--mc", "200")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "d.json").read_text())["excluded"] == [4, 9, 10, 11]
+    assert_clean_error(inproc(capsys, "fit", "--data", p, "--exclude", "11-9"), "runs backwards")
+    # a cell that is text, not empty, is still an error of the file, whatever is excluded
+    p.write_text(p.read_text().replace("52.23", "abc"))
+    assert_clean_error(inproc(capsys, "fit", "--data", p, "--exclude", "4,9-11"), "'phi'", "abc")

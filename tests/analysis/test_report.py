@@ -133,3 +133,55 @@ def test_cli_collect_and_report(tmp_path, capsys):
     assert err.startswith("error: ") and "no such study file" in err and "\n" not in err
     assert main(["report", "--study", str(d), "--preset", "nosuch"]) == 2
     assert "no preset 'nosuch'" in capsys.readouterr().err
+
+
+def _diag_line(md: str, label: str) -> list[str]:
+    line = next(x for x in md.splitlines() if x.startswith(f"| {label}"))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_diagnosis_section_on_table2_runs_matches_the_papers_own_search(full_study):
+    """YADE runs = Table 2 with run 21 failed: the YADE row must equal the 'run 21 excluded' row."""
+    write_report(full_study, PRESET, n_starts=4, with_figures=False)
+    out = full_study / "report" / PRESET
+    md = (out / "report.md").read_text()
+    assert "## Residual diagnosis" in md
+    mine = _diag_line(md, "YADE (this project")
+    t2_excl = _diag_line(md, "paper's Table 2, run 21 excluded")
+    t2_all = _diag_line(md, "paper's Table 2 (EDEM), all runs")
+    assert mine[1:] == t2_excl[1:] and mine[1] == "27"
+    assert t2_all[1] == "28" and t2_all[2] == "outlier (run 21)"    # run 21 found when it is kept
+    rep = json.loads((out / "diagnosis.json").read_text())
+    assert rep["n_runs"] == 27 and rep["effect"]["kind"] == "none"
+    assert rep["baseline"]["rmse"] == pytest.approx(float(t2_excl[4].split("->")[0]), abs=0.006)
+
+
+def test_diagnosis_finds_drift_in_the_order_runs_finished(tmp_path):
+    """A drift over the finishing order (summary dates, shuffled against run ids) is named run_order."""
+    d = make_study(tmp_path)
+    design = collect(d, PRESET)[["run"] + FACTORS].copy()      # all missing, but coded levels are there
+    rng = np.random.default_rng(3)
+    order = rng.permutation(28) + 1                             # finishing position of each run
+    phi = paper.eq13_predict(design) + 10.0 * ((order - 1) / 27 - 0.5) + rng.normal(0, 0.3, 28)
+    for run, o, v in zip(design.run, order, phi):
+        write_fake_run(d, int(run), float(v), 1.0, date=f"2026-12-13T{o // 60 + 5:02d}:{o % 60:02d}:00+0000")
+    write_report(d, PRESET, n_starts=4, with_figures=True)
+    out = d / "report" / PRESET
+    rep = json.loads((out / "diagnosis.json").read_text())
+    assert rep["effect"]["kind"] == "run_order" and rep["n_runs"] == 28
+    assert rep["augmented"]["loo_rmse"] < rep["baseline"]["loo_rmse"] / 2
+    md = (out / "report.md").read_text()
+    assert _diag_line(md, "YADE (this project")[2].startswith("run_order")
+    assert (out / "residuals_before_after.png").read_bytes()[:8] == PNG
+    assert "](residuals_before_after.png)" in md
+
+
+def test_partial_report_says_the_diagnosis_waits(tmp_path):
+    d = make_study(tmp_path)
+    table2_runs(d, skip=range(13, 29))
+    stale = d / "report" / PRESET / "diagnosis.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")                                       # left by a report of a fuller run set
+    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    assert "The YADE runs are not diagnosed yet: 12 usable runs, the search needs at least 23" in md
+    assert not (d / "report" / PRESET / "diagnosis.json").exists()

@@ -49,8 +49,8 @@ def make_study(tmp_path: Path) -> Path:
 
 
 def fake_summary(run: int, params: dict, phi: float | None, sd: float | None, status: str = "ok",
-                 flags=(), preset: str = PRESET, description: str | None = None) -> dict:
-    """A run summary shaped like yade_scripts/drum_run.py writes it."""
+                 flags=(), preset: str = PRESET, description: str | None = None, date: str | None = None) -> dict:
+    """A run summary shaped like yade_scripts/drum_run.py writes it (``date``: when it finished)."""
     return {
         "status": status, "failure": "blow-up: rms speed 9 m/s" if status == "failed" else None,
         "flags": list(flags), "run": run, "description": description or f"run{run:02d}", "preset": preset,
@@ -60,12 +60,13 @@ def fake_summary(run: int, params: dict, phi: float | None, sd: float | None, st
         "com_angle": {"mean_deg": None if phi is None else phi - 1.0, "std_deg": 0.5, "method": "com"},
         "dt": 2.3e-5, "steps": 40000 + run, "n_particles": 157, "wall_time_s": 60.0 + run, "threads": 1,
         "yade_version": "2023.02a", "host": "testhost", "machine": "x86_64 2 cores",
-        "date": f"2026-12-13T05:{run:02d}:00+0000", "job": "",
+        "date": date or f"2026-12-13T05:{run:02d}:00+0000", "job": "",
     }
 
 
 def write_fake_run(study_dir: Path, run: int, phi: float | None, sd: float | None, status: str = "ok",
-                   flags=(), preset: str = PRESET, folder: str | None = None, params: dict | None = None) -> Path:
+                   flags=(), preset: str = PRESET, folder: str | None = None, params: dict | None = None,
+                   date: str | None = None) -> Path:
     """runs/<preset>/runNN/ with summary.json, a tiny timeseries.csv, snapshot.csv.gz and cross_section.png."""
     study = load_study(study_dir)
     if params is None:
@@ -84,7 +85,7 @@ def write_fake_run(study_dir: Path, run: int, phi: float | None, sd: float | Non
     run_files.write_snapshot(str(out / "snapshot.csv.gz"), np.zeros((2, 3)), np.full(2, 2e-3), np.array([0, 0]))
     tiny_png(out / "cross_section.png")
     run_files.write_summary(str(out), fake_summary(run, params, phi, sd, status, flags, preset,
-                                                   description=folder))
+                                                   description=folder, date=date))
     return out
 
 

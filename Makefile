@@ -21,6 +21,8 @@ help:
 	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
 	@echo "make ccd-dry                               print the sbatch scripts SCHEDULER=slurm would submit"
 	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
+	@echo "make confirm [SETS=1]                      simulate the set(s) calibrated on the preset's own surface"
+	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
 
@@ -68,6 +70,12 @@ SETS ?= 1
 .PHONY: confirm
 confirm: setup
 	$(PYTHON) -m analysis confirm --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
+
+# make transfer [PRESET=...] [SETS=1]: simulate the set(s) calibrated on the paper's own Table 2 (EDEM's
+# calibration carried into YADE; needs no YADE CCD), into runs/<preset>/transferKK
+.PHONY: transfer
+transfer: setup
+	$(PYTHON) -m analysis confirm --surface table2 --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
 
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup

@@ -14,8 +14,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job")
     p.add_argument("--new", action="store_true", help="recompute the sets from the current surface")
     p.add_argument("--no-report", action="store_true", help="do not rewrite the report afterwards")
+    p.add_argument("--surface", default="preset", help="surface to calibrate on: 'preset' (its own runs, folders "
+                   "confirmKK) or 'table2' (refit of the paper's EDEM Table 2, folders transferKK)")
 
 
 def run(args: argparse.Namespace) -> int:
     return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
-                             new=args.new, report=not args.no_report)
+                             new=args.new, report=not args.no_report, source=args.surface)

@@ -528,30 +528,42 @@ def section_calibration(c: Context, n_starts: int) -> tuple[list[str], object]:
     return lines, cal
 
 
-def section_confirmation(c: Context) -> list[str]:
+def _confirm_rows(c: Context, conf: pd.DataFrame, fit) -> list[list[str]]:
     from analysis.calibration import prediction_interval
-    conf = results.confirmation_runs(c.study.directory, c.preset, c.target)
-    lines = ["## Confirmation runs", ""]
-    if not len(conf):
-        return lines + [f"No confirmation run has been done yet: there is no `runs/{c.preset}/confirmNN/` folder. "
-                        "A calibrated set above is a prediction of the surface, not yet a checked result.", ""]
     rows = []
     for _, r in conf.iterrows():
         if r["status"] == "missing" or not np.isfinite(r["phi"]):
             rows.append([r["description"], r["status"], "-", "-", "-", "-", r["reason"] or "-"])
             continue
-        if c.surface.fit is not None:
-            pi = prediction_interval(c.surface.fit, pd.DataFrame([r[c.study.factor_keys]]).astype(float))
+        if fit is not None:
+            pi = prediction_interval(fit, pd.DataFrame([r[c.study.factor_keys]]).astype(float))
             pred = f"{pi['pred'].iloc[0]:.2f} [{pi['pi_low'].iloc[0]:.1f}, {pi['pi_high'].iloc[0]:.1f}]"
             inside = "yes" if pi["pi_low"].iloc[0] <= r["phi"] <= pi["pi_high"].iloc[0] else "no"
         else:
             pred, inside = "no surface", "-"
         rows.append([r["description"], r["status"], f"{r['phi']:.2f} ± {_f(r['phi_sd'])}",
                      f"{r['phi'] - c.target:+.2f}", pred, inside, r["reason"] or "-"])
-    lines += md_table(["run", "status", "YADE phi [deg]", f"phi - {c.target:g}", "surface prediction [95 % PI]",
-                       "in PI", "flags"], rows, "lllrlcl")
-    return lines + [""]
+    return rows
 
+
+def section_confirmation(c: Context) -> list[str]:
+    conf = results.confirmation_runs(c.study.directory, c.preset, c.target)
+    heads = ["run", "status", "YADE phi [deg]", f"phi - {c.target:g}", "surface prediction [95 % PI]", "in PI",
+             "flags"]
+    lines = ["## Confirmation runs", ""]
+    if not len(conf):
+        lines += [f"No confirmation run has been done yet: there is no `runs/{c.preset}/confirmNN/` folder. "
+                  "A calibrated set above is a prediction of the surface, not yet a checked result.", ""]
+    else:
+        lines += md_table(heads, _confirm_rows(c, conf, c.surface.fit), "lllrlcl") + [""]
+    tr = results.confirmation_runs(c.study.directory, c.preset, c.target, prefix="transfer")
+    if len(tr):
+        lines += ["### EDEM's calibration carried into YADE (`make transfer`)", "",
+                  "The set(s) calibrated on the refit of the paper's Table 2 (EDEM, run 21 excluded) at "
+                  f"{c.target:g} deg, simulated with this preset's YADE model: the angle YADE gives with the "
+                  "parameters EDEM's study would recommend. Prediction = the Table 2 refit's.", ""]
+        lines += md_table(heads, _confirm_rows(c, tr, c.comparison.refit), "lllrlcl") + [""]
+    return lines
 
 # ----------------------------------------------------------------------------- residual diagnosis
 DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's default)

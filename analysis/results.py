@@ -33,7 +33,7 @@ from analysis.study import Study, load_study
 STATUSES = ("ok", "inconsistent", "failed", "missing")
 PARAM_RTOL = 1e-6          # summary parameters must equal the design's (job tables carry repr floats)
 PROVENANCE = ("yade_version", "date", "host", "machine", "seed", "preset", "folder")
-CONFIRM_RE = re.compile(r"^confirm(\d+)$")
+CONFIRM_PREFIXES = ("confirm", "transfer")     # analysis.confirm.SOURCES
 
 
 def _num(v: Any) -> float:
@@ -162,14 +162,18 @@ def fit_exclusions(df: pd.DataFrame) -> dict[int, str]:
     return out
 
 
-def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None = None) -> pd.DataFrame:
-    """Valid ``confirmNN/`` run folders of ``preset``: description, coded + physical params, angle."""
+def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None = None,
+                      prefix: str = "confirm") -> pd.DataFrame:
+    """``<prefix>NN/`` run folders of ``preset`` (confirm or transfer): description, coded + physical params, angle."""
+    if prefix not in CONFIRM_PREFIXES:
+        raise ValueError(f"prefix {prefix!r}: one of {CONFIRM_PREFIXES}")
+    pattern = re.compile(rf"^{prefix}(\d+)$")
     study = load_study(study_dir)
     phi_exp = float(study.experiment["dynamic_angle_deg"]) if phi_exp is None else float(phi_exp)
     base = study.directory / "runs" / preset
     rows = []
     for name in sorted(os.listdir(base)) if base.is_dir() else []:
-        if not CONFIRM_RE.match(name) or not (base / name).is_dir():
+        if not pattern.match(name) or not (base / name).is_dir():
             continue
         s = run_files.read_summary(str(base / name))
         if s is None:

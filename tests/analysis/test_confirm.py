@@ -115,3 +115,35 @@ def test_no_surface_and_bad_counts_are_one_line_errors(tmp_path):
         confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False)
     with pytest.raises(InputError, match="--sets 0"):
         confirm.run_confirmations(str(d), PRESET, n_sets=0, report=False)
+
+
+def test_transfer_sets_come_from_table2_whatever_the_preset_has_run(tmp_path, monkeypatch, capsys):
+    """--surface table2 needs no run of the preset: the sets are Table 2's refit inverted at 52.6 deg."""
+    from analysis import paper
+    from analysis.calibration import calibrate
+    from analysis.report import write_report
+    d = make_study(tmp_path)                                  # no run at all
+    with pytest.raises(InputError, match="no response surface yet"):
+        confirm.calibrated_sets(str(d), PRESET, 1)
+    sets, meta = confirm.calibrated_sets(str(d), PRESET, 2, source="table2")
+    assert "Table 2" in meta["surface"] and meta["n_runs_fitted"] == 27
+    ref = calibrate(paper.compare(pd.read_csv(STUDY / "table2.csv", comment="#")).refit, 52.6, "alpha", 100,
+                    load_study(d).seed, check_runs=(), study=load_study(d))
+    assert np.allclose(sets[["x1", "x2", "x3", "x4", "x5"]].iloc[0], ref.nearest[["x1", "x2", "x3", "x4", "x5"]].iloc[0])
+    fake = tmp_path / "fake_job.py"
+    fake.write_text(FAKE_JOB.format(root=str(confirm.ROOT)))
+    monkeypatch.setattr(confirm, "LAUNCHER", fake)
+    rc = confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False, poll_s=0.1, source="table2")
+    assert rc == 0
+    runs = d / "runs" / PRESET
+    plan = json.loads((runs / "transfer.json").read_text())
+    assert [s["run"] for s in plan["sets"]] == [951] and not (runs / "confirm.json").exists()
+    back = read_jobtable(runs / "transfer.table")
+    assert back[0]["description"] == "transfer01" and back[0]["out"].endswith("transfer01")
+    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    assert "### EDEM's calibration carried into YADE" in md
+    row = next(x for x in md.splitlines() if x.startswith("| transfer01 |"))
+    phi = 50 + plan["sets"][0]["rolling_friction"]                # what the fake job wrote
+    assert f"| {phi:.2f} ± 1.00 | {phi - 52.6:+.2f} | 52.60 [" in row
+    with pytest.raises(InputError, match="--surface 'edem'"):
+        confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False, source="edem")

@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
            "residual_definition": "YADE phi - EDEM phi (Table 2), deg",
            "regression_before": mr.regress_residual(df, args.before, keys),
            "compare": mr.compare(df, args.before, args.after, target, keys),
+           "transfer_vs_experiment": mr.transfer_vs_experiment(args.study, args.before, args.after, target),
            "runs": df.dropna(subset=[f"phi_{args.before}", f"phi_{args.after}"], how="all").to_dict("records")}
     out = args.out or os.path.join(study.directory, "report", "model_loop", args.after)
     os.makedirs(out, exist_ok=True)
@@ -47,5 +48,8 @@ def run(args: argparse.Namespace) -> int:
     if "centre_vs_experiment" in c:
         e = c["centre_vs_experiment"]
         print(f"loop: centre point vs experiment {target:g}: {e['before_deg']:.2f} -> {e['after_deg']:.2f} deg")
+    for t in (res["transfer_vs_experiment"] or {}).get("sets", []):
+        print(f"loop: EDEM's calibrated set {t['set']} vs experiment {target:g}: {t['before_deg']:.2f} -> "
+              f"{t['after_deg']:.2f} deg")
     print(f"loop: wrote {path}, {md} and {fig}")
     return 0

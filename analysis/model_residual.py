@@ -174,6 +174,28 @@ def residual_figure(df: pd.DataFrame, presets: Sequence[str], factor: str, path:
     return p
 
 
+def transfer_vs_experiment(study_dir: str | Path, before: str, after: str, target_deg: float) -> dict | None:
+    """EDEM's calibrated set(s) (``make transfer``: runs/<preset>/transferKK) simulated with both presets,
+    against the experiment: per set before/after angle and error [deg]; None when no set ran in both."""
+    t = {p: results.confirmation_runs(study_dir, p, target_deg, prefix="transfer") for p in (before, after)}
+    if not all(len(v) for v in t.values()):
+        return None
+    ok = {p: v[np.isfinite(v["phi"]) & (v["status"] != "failed")].set_index("folder") for p, v in t.items()}
+    names = sorted(set(ok[before].index) & set(ok[after].index))
+    if not names:
+        return None
+    sets = []
+    for n in names:
+        rb, ra = ok[before].loc[n], ok[after].loc[n]
+        sets.append({"set": n, "params": {k: float(rb[k]) for k in rb.index if k.startswith("x") and k[1:].isdigit()},
+                     "before_deg": float(rb["phi"]), "after_deg": float(ra["phi"]),
+                     "before_se_deg": float(rb["phi_se"]), "after_se_deg": float(ra["phi_se"]),
+                     "before_error_deg": float(rb["phi"] - target_deg), "after_error_deg": float(ra["phi"] - target_deg),
+                     "inconsistent_before": int(rb["inconsistent"]), "inconsistent_after": int(ra["inconsistent"])})
+    return {"target_deg": target_deg, "what": "set(s) calibrated on the refit of the paper's Table 2 (EDEM) at the "
+            "experimental angle, simulated with each YADE variant", "sets": sets}
+
+
 def loop_markdown(res: dict, df: pd.DataFrame) -> str:
     """The loop's result as Markdown: per-run angles before / after / EDEM, errors on the common runs, the
     residual's slopes on them, the centre point against the experiment. ``res`` as written by ``loop``."""
@@ -226,4 +248,11 @@ def loop_markdown(res: dict, df: pd.DataFrame) -> str:
         lines += ["", f"Centre point (runs {', '.join(map(str, e['runs']))}) against the experiment's {e['target_deg']:g} deg: "
                   f"**{e['before_deg']:.2f} -> {e['after_deg']:.2f} deg** (error {e['before_error_deg']:+.2f} -> "
                   f"{e['after_error_deg']:+.2f}; EDEM {e['edem_deg']:.2f})."]
+    tr = res.get("transfer_vs_experiment")
+    for s in (tr or {}).get("sets", []):
+        coded = ", ".join(f"{v:+.2f}" for v in s["params"].values())
+        lines += ["", f"EDEM's calibrated set `{s['set']}` (coded {coded}; `make transfer`) against the experiment's "
+                  f"{tr['target_deg']:g} deg: **{s['before_deg']:.2f} -> {s['after_deg']:.2f} deg** (SE "
+                  f"{s['before_se_deg']:.2f}, {s['after_se_deg']:.2f}; error {s['before_error_deg']:+.2f} -> "
+                  f"{s['after_error_deg']:+.2f})."]
     return "\n".join(lines) + "\n"

@@ -148,3 +148,28 @@ def test_residual_figure_is_written_with_flagged_runs(tmp_path, monkeypatch):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         counts.append(sum(len(ax.lines) for ax in closed[-1].axes))
     assert counts[0] == counts[1] + 2
+
+
+def test_edem_calibrated_set_before_and_after(tmp_path):
+    """transferKK folders (make transfer) in both presets give the calibrated angle against the experiment;
+    a set run in one preset only, or failed in one, is left out."""
+    d = make_study(tmp_path)
+    params = {"shear_modulus": 5.892e6, "restitution": 0.5105, "static_friction": 0.4412,
+              "rolling_friction": 0.114, "interface_energy": 0.05984}
+    write_fake_run(d, 951, 46.10, 4.0, preset="before", folder="transfer01", params=params)
+    write_fake_run(d, 951, 53.30, 4.0, preset="after", folder="transfer01", params=params)
+    write_fake_run(d, 952, 47.00, 4.0, preset="before", folder="transfer02", params=params)
+    write_fake_run(d, 953, 47.00, 4.0, preset="before", folder="transfer03", params=params)
+    write_fake_run(d, 953, None, None, preset="after", folder="transfer03", params=params, status="failed")
+    assert mr.transfer_vs_experiment(d, "before", "nothing_here", 52.6) is None
+    t = mr.transfer_vs_experiment(d, "before", "after", 52.6)
+    assert [s["set"] for s in t["sets"]] == ["transfer01"]
+    s = t["sets"][0]
+    assert s["before_error_deg"] == pytest.approx(46.10 - 52.6) and s["after_error_deg"] == pytest.approx(53.30 - 52.6)
+    assert s["params"]["x3"] == pytest.approx((0.4412 - 0.5) / 0.3)                  # Table 3 coding of mu_s
+    write_fake_run(d, 1, T2.phi[0] - 5, 1.0, preset="before")
+    write_fake_run(d, 1, T2.phi[0] - 1, 1.0, preset="after")
+    df = mr.residual_frame(d, ["before", "after"])
+    md = mr.loop_markdown({"made": "now", "compare": mr.compare(df, "before", "after", 52.6, KEYS),
+                           "transfer_vs_experiment": t}, df)
+    assert "EDEM's calibrated set `transfer01`" in md and "**46.10 -> 53.30 deg**" in md and "-6.50 -> +0.70" in md

@@ -133,8 +133,7 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     runs_dir = Path(study_dir) / "runs" / preset
     rows = job_rows(study, sets, study_dir, preset, threads, source)
     table = runs_dir / f"{prefix}.table"
-    write_jobtable(str(table) + ".tmp", rows)
-    os.replace(str(table) + ".tmp", table)
+    write_jobtable(table, rows)
     parsed = read_jobtable(table)
     logs = runs_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)

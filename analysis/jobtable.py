@@ -70,12 +70,13 @@ def jobtable_rows(study, design: pd.DataFrame, preset: str = "paper", threads: i
 
 
 def write_jobtable(path: str | Path, rows: list[dict[str, str]]) -> None:
-    """Write rows as a whitespace-aligned table, header first."""
+    """Write rows as a whitespace-aligned table, header first (atomically: a reader never sees half a table)."""
     cols = list(rows[0])
     widths = {c: max(len(c), *(len(r[c]) for r in rows)) for c in cols}
     lines = ["  ".join(c.ljust(widths[c]) for c in cols).rstrip()]
     lines += ["  ".join(r[c].ljust(widths[c]) for c in cols).rstrip() for r in rows]
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    from analysis.run_files import write_text_atomic
+    write_text_atomic(str(path), "\n".join(lines) + "\n")
 
 
 def parse_cell(value: str) -> float | int | str:

@@ -369,8 +369,7 @@ def _run_batch(study_dir, preset, rows, all_runs, jobs, threads, runs_dir, poll_
     table = os.path.join(runs_dir, "jobs.table")
     logs = os.path.join(runs_dir, "logs")
     os.makedirs(logs, exist_ok=True)
-    write_jobtable(table + ".tmp", rows)
-    os.replace(table + ".tmp", table)
+    write_jobtable(table, rows)
     read_jobtable(table)                     # the launcher refuses anything else; fail here, early
     cmd = [sys.executable, str(BATCH), "--jobs", str(jobs * threads), "--job-threads", str(threads),
            "--executable", str(LAUNCHER), "--log", os.path.join(logs, "@.log"),

@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from analysis import paper, results
+from analysis import paper, results, run_files
 from analysis.errors import InputError
 from analysis.response_surface import Fit, fit_quadratic, fit_terms, matrix_form, quadratic_terms, read_runs_csv, select_runs
 from analysis.study import Study, load_study
@@ -599,7 +599,6 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
     from analysis.cli_diagnose import write_figures
     from analysis.cli_common import json_safe
     from analysis.diagnosis import min_runs, run_diagnosis
-    from analysis.run_files import write_text_atomic
     import json
     k = len(c.study.factor_keys)
     need = min_runs(k)
@@ -621,7 +620,7 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
         mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
         mine["data"] = f"results.csv (preset {c.preset}, {len(d)} runs)"
         rows.insert(0, _diag_row(f"YADE (this project, preset `{c.preset}`)", mine))
-        write_text_atomic(c.out / "diagnosis.json", json.dumps(json_safe(mine), indent=1) + "\n")
+        run_files.write_text_atomic(str(c.out / "diagnosis.json"), json.dumps(json_safe(mine), indent=1) + "\n")
         if with_figures:
             c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), mine, ctx)[0])
     lines += md_table(["data", "n", "effect found", "p (family-wise)", "RMSE", "leave-one-out RMSE", "max abs residual"],
@@ -765,7 +764,5 @@ def write_report(study_dir: str | Path, preset: str, out_dir: str | Path | None 
           + section_confirmation(c) + section_diagnosis(c, with_figures) + section_figures(c)
           + section_provenance(c))
     path = c.out / "report.md"
-    tmp = path.with_name(f"report.md.tmp{os.getpid()}")
-    tmp.write_text("\n".join(md), encoding="utf-8")
-    os.replace(tmp, path)
+    run_files.write_text_atomic(str(path), "\n".join(md))
     return path

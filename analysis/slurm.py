@@ -403,8 +403,7 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
         sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs, partition, account)
         os.makedirs(sc["slurm_dir"], exist_ok=True)
         os.makedirs(sc["logs"], exist_ok=True)
-        write_jobtable(sc["table"] + ".tmp", rows)
-        os.replace(sc["table"] + ".tmp", sc["table"])
+        write_jobtable(sc["table"], rows)
         read_jobtable(sc["table"])            # the launcher refuses anything else; fail here, early
         for key in ("array", "collect"):
             with open(sc[f"{key}_script"], "w", encoding="utf-8") as f:

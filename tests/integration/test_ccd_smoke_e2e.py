@@ -35,6 +35,9 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
     assert ok["phi"].between(0, 90).all() and len(ok) >= 24
     report = (study / "report" / "smoke" / "report.md").read_text()
     assert "Table 2" in report
+    # the residual diagnosis ran on the YADE runs the surface is fitted on (24+ of them: above its 23-run floor)
+    diag = json.loads((study / "report" / "smoke" / "diagnosis.json").read_text())
+    assert diag["n_runs"] == len(ok) and "| YADE (this project, preset `smoke`) |" in report
     print(f"smoke CCD wall time {wall:.0f} s")
     stamps = {p: p.stat().st_mtime_ns for p in (study / "runs" / "smoke").glob("run*/summary.json")}
     second = subprocess.run(["make", "-s", "ccd", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,

@@ -71,6 +71,9 @@ class DrumRun:
         self.phase, self.phase_t0 = PHASES[0], None     # the phase under way and its start [s simulated]
         self.resumed: list[dict] = []                   # checkpoints this run was resumed from
         self.t_checkpoint = time.time()
+        # wall seconds [s]: build + fill, inside O.run (YADE's engines; the object-rolling PyRunner is one),
+        # this script's sampling between chunks (measurement, progress, time series); checkpoints apart
+        self.wall_split = {"build_s": 0.0, "engines_s": 0.0, "sampling_s": 0.0}
 
     # ------------------------------------------------------------------ build
     def _setup(self) -> np.ndarray:
@@ -100,6 +103,7 @@ class DrumRun:
                 f"{int(pr['object_rolling_every'])})")
 
     def build(self) -> None:
+        t_build = time.time()
         pr, p = self.preset, self.params
         spheres = self._setup()
         tpl = self.template
@@ -128,6 +132,7 @@ class DrumRun:
         self.sample_steps = max(1, int(round(pr["sample_interval"] / O.dt)))
         self.clumps: list[int] = []
         self.fill(spheres)
+        self.wall_split["build_s"] += time.time() - t_build
 
     def fill(self, template: np.ndarray) -> None:
         """Random non-overlapping clumps in rounds: what fits by random sequential addition, a short
@@ -176,7 +181,7 @@ class DrumRun:
                  "phase": self.phase, "phase_t0": self.phase_t0, "rows": self.rows, "flags": self.flags,
                  "failure": self.failure, "t_settled": getattr(self, "t_settled", None),
                  "t_steady": getattr(self, "t_steady", None), "steady": getattr(self, "steady", False),
-                 "wall_s": time.time() - self.t_wall0, "resumed": self.resumed,
+                 "wall_s": time.time() - self.t_wall0, "resumed": self.resumed, "wall_split": self.wall_split,
                  "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "save_s": time.time() - t0,
                  "scene_bytes": os.path.getsize(os.path.join(self.work, name))}
         run_files.write_json_atomic(os.path.join(self.work, CHECKPOINT_STATE), state)
@@ -230,6 +235,10 @@ class DrumRun:
             if st.get(k) is not None:
                 setattr(self, k, st[k])
         self.t_wall0 = time.time() - float(st["wall_s"])
+        if "wall_split" in st:
+            self.wall_split.update(st["wall_split"])
+        else:                                         # a checkpoint written before the split was recorded
+            self.wall_split_from_iter = int(st["iter"])
         self.resumed = list(st.get("resumed", [])) + [{"iter": O.iter, "time": O.time, "phase": self.phase,
                                                         "checkpoint_date": st.get("date"),
                                                         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]
@@ -315,9 +324,13 @@ class DrumRun:
             "wall_s": time.time() - self.t_wall0, "iter": O.iter, "dt": O.dt})
 
     def run_chunk(self, phase: str, target_time: float) -> dict:
+        t0 = time.time()
         O.run(self.sample_steps, True)
+        t1 = time.time()
         row = self.sample(phase)
         self.progress(phase, target_time)
+        self.wall_split["engines_s"] += t1 - t0
+        self.wall_split["sampling_s"] += time.time() - t1
         self.save_checkpoint()
         return row
 
@@ -366,6 +379,16 @@ class DrumRun:
         self.t_end = O.time
 
     # ------------------------------------------------------------------ record
+    def _wall_split_summary(self) -> dict:
+        """Where the wall time went [s], and this script's share of the stepping phases (sampling over
+        engines + sampling): the project's overhead on YADE's C++ step loop."""
+        w = dict(self.wall_split, checkpoint_s=getattr(self, "checkpoint_cost_s", 0.0))
+        stepping = w["engines_s"] + w["sampling_s"]
+        w["sampling_share"] = w["sampling_s"] / stepping if stepping > 0 else None
+        since = getattr(self, "wall_split_from_iter", None)
+        w["covers"] = "the whole run" if since is None else f"the run from iteration {since} on (resumed)"
+        return w
+
     def finish(self, yade_batch: str) -> int:
         pr = self.preset
         meas = [r for r in self.rows if r["phase"] == "measure"]
@@ -406,6 +429,7 @@ class DrumRun:
             "job": yade_batch,
             "resumed_from": self.resumed,
             "checkpoint_wall_s": getattr(self, "checkpoint_cost_s", 0.0),
+            "wall_split": self._wall_split_summary(),
         }
         if self.failure is None:
             pts, rad, fs = getattr(self, "last_surface", (None, None, None))

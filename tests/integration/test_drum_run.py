@@ -72,6 +72,12 @@ def test_run_finishes_with_a_valid_summary(tiny_run):
     t_r = np.pi * r * np.sqrt(1344.85 / 6e6) / (0.1631 * 0.25 + 0.8766)
     assert s["dt"] == pytest.approx(0.2 * t_r, rel=1e-9)
     assert 0 < s["angle"]["mean_deg"] < 90 and s["angle"]["n_samples"] >= 3
+    # where the wall time went: parts are positive, add up to no more than the run's wall time, and the
+    # script's sampling is a share of the stepping phases (engines + sampling)
+    w = s["wall_split"]
+    assert w["covers"] == "the whole run" and min(w["build_s"], w["engines_s"], w["sampling_s"]) > 0
+    assert w["build_s"] + w["engines_s"] + w["sampling_s"] + w["checkpoint_s"] <= s["wall_time_s"] + 1e-6
+    assert w["sampling_share"] == pytest.approx(w["sampling_s"] / (w["engines_s"] + w["sampling_s"]))
 
 
 def test_timeseries_snapshot_and_picture_match_the_summary(tiny_run):
@@ -193,6 +199,10 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     assert s is not None and s["failure"] is None and s["angle"]["mean_deg"] is not None
     assert [r["iter"] for r in s["resumed_from"]] == [state["iter"]] and s["resumed_from"][0]["phase"] == "spinup"
     assert s["steps"] > state["iter"] and s["wall_time_s"] > state["wall_s"]
+    # the wall split goes on from the checkpoint's (it does not restart at the resume)
+    assert s["wall_split"]["covers"] == "the whole run"
+    assert s["wall_split"]["engines_s"] > state["wall_split"]["engines_s"] > 0
+    assert s["wall_split"]["build_s"] == pytest.approx(state["wall_split"]["build_s"])
     rows = list(csv.DictReader(open(out / "timeseries.csv")))
     iters = [int(r["iter"]) for r in rows]
     assert iters == sorted(set(iters)), "samples repeated or out of order after the resume"

@@ -15,7 +15,7 @@ DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplo
 # ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
 TEST_PKGS := slurm-wlm munge
 
-.PHONY: setup setup-test test test-fast ccd ccd-dry ccd-status bench help
+.PHONY: setup setup-test test test-fast ccd ccd-dry ccd-status bench bench-scaling help
 help:
 	@echo "make ccd [PRESET=paper|smoke] [STUDY=dir]   run the CCD study and write its report"
 	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
@@ -25,6 +25,7 @@ help:
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
+	@echo "make bench-scaling                         step cost vs particle count (bench/scaling.json)"
 
 # $(call install_missing,PACKAGES): apt-get install those not installed yet
 define install_missing
@@ -80,6 +81,10 @@ transfer: setup
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup
 	bench/run_bench.sh
+
+# step cost against particle count (150-1250 clumps, 1 and 2 threads): bench/scaling.{json,png}
+bench-scaling: setup
+	bench/run_scaling.sh
 
 # engine profile over Verlet distances (the earlier sweep): make bench-verlet
 bench-verlet: setup

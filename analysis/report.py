@@ -616,8 +616,13 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
                                                                         DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
     d = diagnosis_frame(c.df, c.study.factor_keys)
     mine = None
+    why = ""
     if len(d) >= need:
-        mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
+        try:
+            mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
+        except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
+            mine, why = None, str(exc)
+    if mine is not None:
         mine["data"] = f"results.csv (preset {c.preset}, {len(d)} runs)"
         rows.insert(0, _diag_row(f"YADE (this project, preset `{c.preset}`)", mine))
         run_files.write_text_atomic(str(c.out / "diagnosis.json"), json.dumps(json_safe(mine), indent=1) + "\n")
@@ -628,8 +633,9 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
     if mine is None:
         for stale in ("diagnosis.json", "residuals_before_after.png"):      # from an earlier, fuller run set
             (c.out / stale).unlink(missing_ok=True)
-        lines += ["", f"The YADE runs are not diagnosed yet: {len(d)} usable runs, the search needs at least {need} "
-                  f"(the full quadratic in {k} factors has {need - 2} coefficients).", ""]
+        lines += ["", (f"The YADE runs are not diagnosed yet: {why}." if why else
+                       f"The YADE runs are not diagnosed yet: {len(d)} usable runs, the search needs at least {need} "
+                       f"(the full quadratic in {k} factors has {need - 2} coefficients)."), ""]
         return lines
     e = mine["effect"]
     lines += ["", f"YADE: {e.get('detail', e['kind'])}.", "",

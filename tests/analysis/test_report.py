@@ -185,3 +185,13 @@ def test_partial_report_says_the_diagnosis_waits(tmp_path):
     md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
     assert "The YADE runs are not diagnosed yet: 12 usable runs, the search needs at least 23" in md
     assert not (d / "report" / PRESET / "diagnosis.json").exists()
+
+
+def test_diagnosis_on_a_design_that_cannot_yet_separate_the_terms(tmp_path):
+    """23 runs (22-26 missing, as the paper CCD stood once) pass the run-count floor but leave the quadratic
+    rank-deficient: the report says so in the section instead of failing."""
+    d = make_study(tmp_path)
+    table2_runs(d, skip=range(22, 27), failed=())
+    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    assert "The YADE runs are not diagnosed yet: " in md and "rank" in md
+    assert not (d / "report" / PRESET / "diagnosis.json").exists()

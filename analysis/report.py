@@ -615,13 +615,12 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
             _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", (PAPER_RUN21_REMOVED,), 0.05,
                                                                         DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
     d = diagnosis_frame(c.df, c.study.factor_keys)
-    mine = None
-    why = ""
+    mine, why = None, ""
     if len(d) >= need:
         try:
             mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
         except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
-            mine, why = None, str(exc)
+            why = str(exc)
     if mine is not None:
         mine["data"] = f"results.csv (preset {c.preset}, {len(d)} runs)"
         rows.insert(0, _diag_row(f"YADE (this project, preset `{c.preset}`)", mine))

@@ -92,17 +92,45 @@ def merge_edem(df: pd.DataFrame, table2: pd.DataFrame) -> pd.DataFrame:
 
 @dataclass
 class SurfaceResult:
-    """The quadratic fitted to this project's runs (None with ``why`` when it cannot be fitted)."""
+    """The quadratic fitted to this project's runs (None with ``why`` when it cannot be fitted).
+
+    ``kept``: the same procedure with the paper-removed runs put back (None when none was removed
+    or it cannot be fitted), so the report can show what leaving them out changed."""
     fit: Fit | None
     full: Fit | None
     excluded: dict[int, str]
     why: str = ""
     n_terms_full: int = 0
+    kept: Fit | None = None
 
 
-def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA) -> SurfaceResult:
-    """Backward-eliminated quadratic on the non-failed runs with an angle (paper procedure)."""
-    excl = results.fit_exclusions(df)
+PAPER_REMOVED_WHY = ("inconsistent here, and the paper removed its run 21 from the statistics "
+                     "('strongly numeric inconsistent')")
+
+
+def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = (PAPER_RUN21_REMOVED,)) -> dict[int, str]:
+    """Runs the paper left out of its fit that are flagged inconsistent here too (same treatment).
+
+    A run the paper removed but that is consistent here stays in the fit."""
+    bad = df[df["run"].isin(list(runs)) & (df["status"] == "inconsistent") & np.isfinite(df["phi"])]
+    return {int(r): PAPER_REMOVED_WHY for r in bad["run"]}
+
+
+def _fit_both(data: pd.DataFrame, factors: list[str], excl: dict[int, str], alpha: float) -> tuple[Fit, Fit]:
+    fit = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(excl))
+    full = fit_terms(select_runs(data, sorted(excl)), quadratic_terms(factors), factors=factors,
+                     excluded=sorted(excl))
+    return fit, full
+
+
+def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
+                paper_removed: tuple[int, ...] = (PAPER_RUN21_REMOVED,)) -> SurfaceResult:
+    """Backward-eliminated quadratic on the non-failed runs with an angle (paper procedure).
+
+    Inconsistent runs stay in, as the paper kept its * runs, except a run the paper removed from
+    its statistics (``paper_removed``: run 21) when it is inconsistent here too."""
+    base = results.fit_exclusions(df)
+    excl = {**base, **{r: w for r, w in paper_removed_exclusions(df, paper_removed).items() if r not in base}}
     n_coef = 1 + len(quadratic_terms(factors))
     n = len(df) - len(excl)
     if n <= n_coef:
@@ -111,12 +139,16 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA) -> S
                              f"{n_coef + 1} runs).", n_coef)
     data = df[["run"] + factors + ["phi"]].copy()
     try:
-        fit = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(excl))
-        sub = select_runs(data, sorted(excl))
-        full = fit_terms(sub, quadratic_terms(factors), factors=factors, excluded=sorted(excl))
+        fit, full = _fit_both(data, factors, excl, alpha)
     except InputError as exc:
         return SurfaceResult(None, None, excl, f"The response surface is not fitted: {exc}.", n_coef)
-    return SurfaceResult(fit, full, excl, "", n_coef)
+    kept = None
+    if len(excl) > len(base):
+        try:
+            kept = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(base))
+        except InputError:
+            kept = None
+    return SurfaceResult(fit, full, excl, "", n_coef, kept)
 
 
 def factor_ranking(fit: Fit) -> list[tuple[str, float, str]]:
@@ -442,8 +474,10 @@ def section_surface(c: Context) -> list[str]:
                      ([f"missing runs {run_ranges(miss)} (reasons under Provenance)"] if miss else [])) or "none"
     lines += [f"Procedure (the paper's): OLS on the full quadratic in x1..x5 ({s.n_terms_full} coefficients), "
               f"backward elimination of the term with the largest p > {ALPHA:g}, one at a time. Runs flagged "
-              "'inconsistent' stay in the fit, as the paper kept its * runs; failed runs and runs without an angle "
-              f"are excluded. Excluded here: {excl}.", ""]
+              "'inconsistent' stay in the fit, as the paper kept its * runs, except run 21 when it is inconsistent "
+              "here too: the paper removed its run 21 from the statistics, and Eq. 13 and the refit of Table 2 are "
+              "fitted without it. Failed runs and runs without an angle are excluded. "
+              f"Excluded here: {excl}.", ""]
     if s.fit is None:
         return lines + [s.why, ""]
     f, cf = s.fit, c.comparison.refit
@@ -462,6 +496,12 @@ def section_surface(c: Context) -> list[str]:
                  "-", "-", "-", "-"],
                 ["refit of Table 2", cf.n, f"{cf.r2:.3f}", f"{cf.r2_adj:.3f}", f"{cf.r2_pred:.3f}",
                  _p(cf.lack_of_fit_p), f"{cf.rmse:.2f}"]]
+    if s.kept is not None:
+        k = s.kept
+        back = ", ".join(str(r) for r, w in sorted(s.excluded.items()) if w == PAPER_REMOVED_WHY)
+        fit_rows.insert(1, [f"YADE fit with run {back} kept ({len(k.term_names)} terms: "
+                            f"{', '.join(k.term_names) or 'intercept only'})", k.n, f"{k.r2:.3f}", f"{k.r2_adj:.3f}",
+                            f"{k.r2_pred:.3f}", _p(k.lack_of_fit_p), f"{k.rmse:.2f}"])
     d = c.m[np.isfinite(c.m["phi"]) & ~c.m["run"].isin(list(s.excluded))]
     if len(d) > 1:
         p13 = paper.eq13_predict(d)
@@ -570,13 +610,13 @@ DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's d
 DIAG_MC = 4000         # its draws (the CLI's default)
 
 
-def diagnosis_frame(df: pd.DataFrame, factors: list[str]) -> pd.DataFrame:
-    """The runs the surface is fitted on (run, x.., phi), with ``order`` = the order they were run in.
+def diagnosis_frame(df: pd.DataFrame, factors: list[str], exclude: Sequence[int] | None = None) -> pd.DataFrame:
+    """Runs to diagnose (run, x.., phi), with ``order`` = the order they were run in.
 
-    Run order is the rank of each summary's date (ties: run id); failed runs and runs without
-    an angle are left out, as in :func:`fit_surface`."""
-    excl = results.fit_exclusions(df)
-    d = df[~df["run"].isin(list(excl))].copy()
+    Run order is the rank of each summary's date (ties: run id) among the runs kept. ``exclude``:
+    run ids left out (default: failed runs and runs without an angle, as in :func:`fit_surface`)."""
+    excl = list(results.fit_exclusions(df)) if exclude is None else list(exclude)
+    d = df[~df["run"].isin(excl)].copy()
     d = d.sort_values(["date", "run"], kind="stable")
     d["order"] = np.arange(1, len(d) + 1, dtype=float)
     return d.sort_values("run")[["run"] + factors + ["phi", "order"]].reset_index(drop=True)
@@ -614,33 +654,49 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
                                                                          where="table2.csv")[0]),
             _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", (PAPER_RUN21_REMOVED,), 0.05,
                                                                         DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
-    d = diagnosis_frame(c.df, c.study.factor_keys)
-    mine, why = None, ""
-    if len(d) >= need:
-        try:
-            mine, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
-        except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
-            why = str(exc)
-    if mine is not None:
-        mine["data"] = f"results.csv (preset {c.preset}, {len(d)} runs)"
-        rows.insert(0, _diag_row(f"YADE (this project, preset `{c.preset}`)", mine))
-        run_files.write_text_atomic(str(c.out / "diagnosis.json"), json.dumps(json_safe(mine), indent=1) + "\n")
-        if with_figures:
-            c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), mine, ctx)[0])
+    fitted = diagnosis_frame(c.df, c.study.factor_keys, list(c.surface.excluded))
+    everything = diagnosis_frame(c.df, c.study.factor_keys)
+    sets = [("diagnosis", fitted, f"YADE (this project, preset `{c.preset}`), the runs the surface is fitted on")]
+    if len(everything) > len(fitted):
+        back = run_ranges(sorted(set(everything["run"]) - set(fitted["run"])))
+        sets.append(("diagnosis_all_runs", everything, f"YADE, all runs (run {back} kept)"))
+    mine, why, n_yade, reps = None, "", 0, {}
+    for stem, d, label in sets:
+        rep, ctx = None, None
+        if len(d) >= need:
+            try:
+                rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
+            except InputError as exc:    # e.g. the runs done so far cannot separate the quadratic's terms
+                why = why or str(exc)
+        if rep is None:
+            for stale in (f"{stem}.json", f"residuals_before_after{stem[len('diagnosis'):]}.png"):
+                (c.out / stale).unlink(missing_ok=True)      # from an earlier, fuller run set
+            continue
+        rep["data"] = f"results.csv (preset {c.preset}, {len(d)} runs: {run_ranges(list(d['run']))})"
+        rows.insert(n_yade, _diag_row(label, rep))
+        n_yade, reps[stem] = n_yade + 1, rep
+        run_files.write_text_atomic(str(c.out / f"{stem}.json"), json.dumps(json_safe(rep), indent=1) + "\n")
+        if stem == "diagnosis":
+            mine = rep
+            if with_figures:
+                c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), rep, ctx)[0])
     lines += md_table(["data", "n", "effect found", "p (family-wise)", "RMSE", "leave-one-out RMSE", "max abs residual"],
                       rows, "lrllrrr")
     if mine is None:
-        for stale in ("diagnosis.json", "residuals_before_after.png"):      # from an earlier, fuller run set
-            (c.out / stale).unlink(missing_ok=True)
+        (c.out / "residuals_before_after.png").unlink(missing_ok=True)
         lines += ["", (f"The YADE runs are not diagnosed yet: {why}." if why else
-                       f"The YADE runs are not diagnosed yet: {len(d)} usable runs, the search needs at least {need} "
-                       f"(the full quadratic in {k} factors has {need - 2} coefficients)."), ""]
+                       f"The YADE runs are not diagnosed yet: {len(fitted)} usable runs, the search needs at least "
+                       f"{need} (the full quadratic in {k} factors has {need - 2} coefficients)."), ""]
         return lines
     e = mine["effect"]
     lines += ["", f"YADE: {e.get('detail', e['kind'])}.", "",
               "Candidates tested (best of each kind): " + "; ".join(
                   f"{s['kind']} {s['best']['name']} p = {_p(s['p_family'])}" for s in mine["candidates"] if "best" in s)
               + ". Full record: [diagnosis.json](diagnosis.json).", ""]
+    if "diagnosis_all_runs" in reps:
+        a = reps["diagnosis_all_runs"]["effect"]
+        lines += [f"YADE, all runs: {a.get('detail', a['kind'])}. Record: "
+                  "[diagnosis_all_runs.json](diagnosis_all_runs.json).", ""]
     return lines
 
 

@@ -195,3 +195,43 @@ def test_diagnosis_on_a_design_that_cannot_yet_separate_the_terms(tmp_path):
     md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
     assert "The YADE runs are not diagnosed yet: " in md and "rank" in md
     assert not (d / "report" / PRESET / "diagnosis.json").exists()
+
+
+@pytest.fixture(scope="module")
+def run21_inconsistent(tmp_path_factory):
+    """Table 2 as YADE runs with run 21 *inconsistent* (collapsed, as YADE's own run 21), not failed."""
+    d = make_study(tmp_path_factory.mktemp("r21"))
+    table2_runs(d, failed=())
+    return d
+
+
+def test_run21_inconsistent_is_left_out_as_the_paper_did_and_the_kept_fit_is_shown(run21_inconsistent):
+    df = collect(run21_inconsistent, PRESET)
+    assert df.loc[df.run == 21, "status"].iloc[0] == "inconsistent"
+    s = fit_surface(df, FACTORS)
+    ref = paper.compare(T2).refit                              # the paper's procedure without run 21
+    assert list(s.excluded) == [21] and "removed its run 21" in s.excluded[21]
+    assert s.fit.n == 27 and set(s.fit.terms) == set(ref.terms)
+    # with run 21 put back the quadratic fits worse: Table 2 all runs, RMSE 4.05 vs 1.55 without (diagnose)
+    assert s.kept is not None and s.kept.n == 28 and s.kept.rmse > 2 * s.fit.rmse
+    # the other * runs (inconsistent too) stay in, as in the paper
+    assert all(r not in s.excluded for r in (1, 2, 5, 6, 9, 10, 14))
+    # a run 21 that is consistent here stays in the fit
+    ok = df.copy()
+    ok.loc[ok.run == 21, "status"] = "ok"
+    assert fit_surface(ok, FACTORS).excluded == {} and fit_surface(ok, FACTORS).kept is None
+
+
+def test_run21_inconsistent_report_diagnoses_fitted_and_all_runs(run21_inconsistent):
+    write_report(run21_inconsistent, PRESET, n_starts=4, with_figures=False)
+    out = run21_inconsistent / "report" / PRESET
+    md = (out / "report.md").read_text()
+    assert "run 21: inconsistent here, and the paper removed" in md
+    assert "| YADE fit with run 21 kept" in md
+    fitted = _diag_line(md, "YADE (this project")
+    every = _diag_line(md, "YADE, all runs (run 21 kept)")
+    assert fitted[1:] == _diag_line(md, "paper's Table 2, run 21 excluded")[1:]
+    assert every[1:] == _diag_line(md, "paper's Table 2 (EDEM), all runs")[1:] and every[2] == "outlier (run 21)"
+    rep = json.loads((out / "diagnosis_all_runs.json").read_text())
+    assert rep["n_runs"] == 28 and rep["effect"]["runs"] == [21]
+    assert json.loads((out / "diagnosis.json").read_text())["n_runs"] == 27

@@ -35,9 +35,14 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
     assert ok["phi"].between(0, 90).all() and len(ok) >= 24
     report = (study / "report" / "smoke" / "report.md").read_text()
     assert "Table 2" in report
-    # the residual diagnosis ran on the YADE runs the surface is fitted on (24+ of them: above its 23-run floor)
+    # the residual diagnosis ran on the YADE runs the surface is fitted on (24+ of them: above its 23-run floor):
+    # the non-failed runs, less run 21 when it is inconsistent (the paper removed its run 21); then also on all
+    r21_out = bool(((ok["run"] == 21) & (ok["status"] == "inconsistent")).any())
     diag = json.loads((study / "report" / "smoke" / "diagnosis.json").read_text())
-    assert diag["n_runs"] == len(ok) and "| YADE (this project, preset `smoke`) |" in report
+    assert diag["n_runs"] == len(ok) - r21_out
+    assert "| YADE (this project, preset `smoke`), the runs the surface is fitted on |" in report
+    every = study / "report" / "smoke" / "diagnosis_all_runs.json"
+    assert every.is_file() == r21_out and (not r21_out or json.loads(every.read_text())["n_runs"] == len(ok))
     print(f"smoke CCD wall time {wall:.0f} s")
     stamps = {p: p.stat().st_mtime_ns for p in (study / "runs" / "smoke").glob("run*/summary.json")}
     second = subprocess.run(["make", "-s", "ccd", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,

@@ -116,13 +116,6 @@ def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = (PAPER_RU
     return {int(r): PAPER_REMOVED_WHY for r in bad["run"]}
 
 
-def _fit_both(data: pd.DataFrame, factors: list[str], excl: dict[int, str], alpha: float) -> tuple[Fit, Fit]:
-    fit = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(excl))
-    full = fit_terms(select_runs(data, sorted(excl)), quadratic_terms(factors), factors=factors,
-                     excluded=sorted(excl))
-    return fit, full
-
-
 def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
                 paper_removed: tuple[int, ...] = (PAPER_RUN21_REMOVED,)) -> SurfaceResult:
     """Backward-eliminated quadratic on the non-failed runs with an angle (paper procedure).
@@ -139,7 +132,9 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
                              f"{n_coef + 1} runs).", n_coef)
     data = df[["run"] + factors + ["phi"]].copy()
     try:
-        fit, full = _fit_both(data, factors, excl, alpha)
+        fit = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(excl))
+        full = fit_terms(select_runs(data, sorted(excl)), quadratic_terms(factors), factors=factors,
+                         excluded=sorted(excl))
     except InputError as exc:
         return SurfaceResult(None, None, excl, f"The response surface is not fitted: {exc}.", n_coef)
     kept = None
@@ -661,6 +656,8 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
         back = run_ranges(sorted(set(everything["run"]) - set(fitted["run"])))
         sets.append(("diagnosis_all_runs", everything, f"YADE, all runs (run {back} kept)"))
     mine, why, n_yade, reps = None, "", 0, {}
+    if len(sets) == 1:
+        (c.out / "diagnosis_all_runs.json").unlink(missing_ok=True)   # from a report where run 21 was left out
     for stem, d, label in sets:
         rep, ctx = None, None
         if len(d) >= need:
@@ -669,8 +666,7 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
             except InputError as exc:    # e.g. the runs done so far cannot separate the quadratic's terms
                 why = why or str(exc)
         if rep is None:
-            for stale in (f"{stem}.json", f"residuals_before_after{stem[len('diagnosis'):]}.png"):
-                (c.out / stale).unlink(missing_ok=True)      # from an earlier, fuller run set
+            (c.out / f"{stem}.json").unlink(missing_ok=True)      # from an earlier, fuller run set
             continue
         rep["data"] = f"results.csv (preset {c.preset}, {len(d)} runs: {run_ranges(list(d['run']))})"
         rows.insert(n_yade, _diag_row(label, rep))

@@ -235,3 +235,13 @@ def test_run21_inconsistent_report_diagnoses_fitted_and_all_runs(run21_inconsist
     rep = json.loads((out / "diagnosis_all_runs.json").read_text())
     assert rep["n_runs"] == 28 and rep["effect"]["runs"] == [21]
     assert json.loads((out / "diagnosis.json").read_text())["n_runs"] == 27
+
+
+def test_all_runs_diagnosis_is_removed_when_no_run_is_left_out(full_study):
+    """Run 21 failed (not inconsistent): nothing is left out beyond the failed run, so no all-runs record."""
+    out = full_study / "report" / PRESET
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "diagnosis_all_runs.json").write_text("{}")        # left by a report where run 21 was inconsistent
+    write_report(full_study, PRESET, n_starts=4, with_figures=False)
+    assert not (out / "diagnosis_all_runs.json").exists()
+    assert "YADE, all runs" not in (out / "report.md").read_text()

@@ -38,7 +38,7 @@ peer_sample() {  # procs round
   (cd "$d" && /usr/bin/python3 "$peer/gen.py" &&
    if [ "$1" = 1 ]; then liggghts -in in.drum -log log.liggghts -var nfill 16000 -var nsettle 12000 -var nrot 18519 -var nrotchunks 4 -var tag np1 > screen.txt;
    else mpirun --allow-run-as-root --oversubscribe -np "$1" liggghts -in in.drum -log log.liggghts -var nfill 16000 -var nsettle 12000 -var nrot 18519 -var nrotchunks 4 -var tag np$1 > screen.txt; fi)
-  /usr/bin/python3 bench/summarize.py --peer-log "$d/log.liggghts" --procs "$1" --round "$2" --load "$l" >> "$samples"
+  PYTHONPATH=. /usr/bin/python3 bench/summarize.py --peer-log "$d/log.liggghts" --procs "$1" --round "$2" --load "$l" >> "$samples"
   tail -1 "$samples" | cut -c1-160
 }
 if [ ! -f "$state" ]; then
@@ -53,4 +53,4 @@ for r in $(seq 1 "$rounds"); do
   peer_sample 1 "$r"
   peer_sample 2 "$r"
 done
-/usr/bin/python3 bench/summarize.py --samples "$samples" --out "$out"
+PYTHONPATH=. /usr/bin/python3 bench/summarize.py --samples "$samples" --out "$out"

@@ -28,4 +28,4 @@ for line in sys.stdin:
       | tee -a "$samples" | cut -c1-120
   done
 done
-/usr/bin/python3 bench/scaling_summary.py --samples "$samples" --out "$out"
+PYTHONPATH=. /usr/bin/python3 bench/scaling_summary.py --samples "$samples" --out "$out"

@@ -16,6 +16,8 @@ import time
 
 import numpy as np
 
+from analysis.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_scaling.sh)
+
 
 def aggregate(samples: list[dict]) -> dict:
     groups: dict = {}
@@ -88,10 +90,7 @@ def main() -> int:
            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "machine": f"{platform.machine()} {os.cpu_count()} cores",
            "host": platform.node(), **aggregate(samples), "samples": samples}
     os.makedirs(a.out, exist_ok=True)
-    tmp = os.path.join(a.out, f"scaling.json.tmp{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(res, f, indent=1)
-    os.replace(tmp, os.path.join(a.out, "scaling.json"))
+    write_text_atomic(os.path.join(a.out, "scaling.json"), json.dumps(res, indent=1))
     figure(res, os.path.join(a.out, "scaling.png"))
     for r in res["rows"]:
         print(f"{r['threads']} thr {r['n_clumps']:5d} clumps: {r['ms_per_step_median']:.2f} ms/step, "

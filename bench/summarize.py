@@ -20,6 +20,8 @@ import statistics
 import sys
 import time
 
+from analysis.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_bench.sh)
+
 LOOP_RE = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
 PEER_DT = 2.7e-5
 PEER_ROT_CHUNKS = 4
@@ -133,11 +135,7 @@ def main(argv: list[str]) -> int:
     with open(a.samples, encoding="utf-8") as f:
         samples = [json.loads(line) for line in f if line.strip()]
     res = aggregate(samples)
-    tmp = a.out + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(res, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, a.out)
+    write_text_atomic(a.out, json.dumps(res, indent=1) + "\n")
     for th, r in res["ratio_yade_over_liggghts"].items():
         print(f"bench: {th} thread(s)/process(es): YADE / LIGGGHTS = {r['per_step']:.2f} per step, "
               f"{r['per_simulated_second']:.2f} per simulated second")

@@ -123,7 +123,7 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
     Inconsistent runs stay in, as the paper kept its * runs, except a run the paper removed from
     its statistics (``paper_removed``: run 21) when it is inconsistent here too."""
     base = results.fit_exclusions(df)
-    excl = {**base, **{r: w for r, w in paper_removed_exclusions(df, paper_removed).items() if r not in base}}
+    excl = {**base, **paper_removed_exclusions(df, paper_removed)}     # disjoint: those have an angle
     n_coef = 1 + len(quadratic_terms(factors))
     n = len(df) - len(excl)
     if n <= n_coef:
@@ -142,7 +142,7 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
         try:
             kept = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(base))
         except InputError:
-            kept = None
+            pass
     return SurfaceResult(fit, full, excl, "", n_coef, kept)
 
 
@@ -655,31 +655,28 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
     if len(everything) > len(fitted):
         back = run_ranges(sorted(set(everything["run"]) - set(fitted["run"])))
         sets.append(("diagnosis_all_runs", everything, f"YADE, all runs (run {back} kept)"))
-    mine, why, n_yade, reps = None, "", 0, {}
-    if len(sets) == 1:
-        (c.out / "diagnosis_all_runs.json").unlink(missing_ok=True)   # from a report where run 21 was left out
+    why, reps = "", {}
     for stem, d, label in sets:
-        rep, ctx = None, None
-        if len(d) >= need:
-            try:
-                rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
-            except InputError as exc:    # e.g. the runs done so far cannot separate the quadratic's terms
-                why = why or str(exc)
-        if rep is None:
-            (c.out / f"{stem}.json").unlink(missing_ok=True)      # from an earlier, fuller run set
+        if len(d) < need:
+            continue
+        try:
+            rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
+        except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
+            why = why or str(exc)
             continue
         rep["data"] = f"results.csv (preset {c.preset}, {len(d)} runs: {run_ranges(list(d['run']))})"
-        rows.insert(n_yade, _diag_row(label, rep))
-        n_yade, reps[stem] = n_yade + 1, rep
+        rows.insert(len(reps), _diag_row(label, rep))
+        reps[stem] = rep
         run_files.write_text_atomic(str(c.out / f"{stem}.json"), json.dumps(json_safe(rep), indent=1) + "\n")
-        if stem == "diagnosis":
-            mine = rep
-            if with_figures:
-                c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), rep, ctx)[0])
+        if stem == "diagnosis" and with_figures:
+            c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), rep, ctx)[0])
+    stale = [f"{stem}.json" for stem in ("diagnosis", "diagnosis_all_runs") if stem not in reps]
+    for name in stale + (["residuals_before_after.png"] if "diagnosis" not in reps else []):
+        (c.out / name).unlink(missing_ok=True)              # from an earlier report of another run set
     lines += md_table(["data", "n", "effect found", "p (family-wise)", "RMSE", "leave-one-out RMSE", "max abs residual"],
                       rows, "lrllrrr")
+    mine = reps.get("diagnosis")
     if mine is None:
-        (c.out / "residuals_before_after.png").unlink(missing_ok=True)
         lines += ["", (f"The YADE runs are not diagnosed yet: {why}." if why else
                        f"The YADE runs are not diagnosed yet: {len(fitted)} usable runs, the search needs at least "
                        f"{need} (the full quadratic in {k} factors has {need - 2} coefficients)."), ""]

@@ -7,7 +7,9 @@
   summary's sample count and mean |angle| (to the CSV's 6 significant digits);
 * ``snapshot.csv.gz``: a complete gzip stream (its CRC32 and length trailer detect truncation and
   flipped bytes), header ``x,y,z,r,particle``, one row per sphere (``n_spheres``);
-* ``cross_section.png``: PNG signature and the final IEND chunk (truncation).
+* ``cross_section.png``: PNG signature and the final IEND chunk (truncation);
+* ``frames.npz`` (runs that list ``frames`` in their summary): readable, every array of the expected
+  shape, one frame per sample (analysis.frames).
 
 If the summary lists ``files`` ({name: sha256}), those digests are checked too.
 A run that fails any check is not used: the pipeline moves it aside and computes it again.
@@ -21,7 +23,9 @@ import math
 import os
 import zlib
 
+from analysis import frames as frames_mod
 from analysis import run_files
+from analysis.errors import InputError
 
 PNG_SIG = b"\x89PNG\r\n\x1a\n"
 PNG_END = b"IEND\xaeB`\x82"
@@ -118,6 +122,21 @@ def check_png(path: str) -> str | None:
     return None
 
 
+def check_frames(path: str, summary: dict) -> str | None:
+    """None if ``frames.npz`` reads back with one frame per recorded sample and one clump per particle."""
+    try:
+        f = frames_mod.read_frames(path)
+    except InputError as exc:
+        return str(exc).replace(path, os.path.basename(path))
+    want = (summary.get("frames") or {}).get("n_frames")
+    if isinstance(want, int) and f.n_frames != want:
+        return f"frames.npz has {f.n_frames} frames, the summary {want}"
+    n = summary.get("n_particles")
+    if isinstance(n, int) and f.pos.shape[1] != n:
+        return f"frames.npz has {f.pos.shape[1]} particles, the summary {n}"
+    return None
+
+
 def check_run(folder: str, summary: dict | None = None) -> str | None:
     """None if the finished run ``folder`` is intact, else one line saying what is wrong."""
     summary = summary if summary is not None else run_files.read_summary(folder)
@@ -141,6 +160,11 @@ def check_run(folder: str, summary: dict | None = None) -> str | None:
             return why
     if os.path.exists(png) or needs_pictures:
         why = check_png(png) if os.path.exists(png) else "cross_section.png missing"
+        if why:
+            return why
+    if summary.get("frames"):
+        frames = os.path.join(folder, summary["frames"].get("file", frames_mod.FRAMES_FILE))
+        why = check_frames(frames, summary) if os.path.exists(frames) else "frames.npz missing"
         if why:
             return why
     return None

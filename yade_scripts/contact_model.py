@@ -185,10 +185,13 @@ def apply_object_rolling_torques(mu_r: float, dt: float, every: int = 1) -> int:
         held.discard(pid)
         if pid < len(O.bodies) and O.bodies[pid] is not None:
             O.forces.setPermT(pid, Vector3.Zero)
+    demanded = applied = 0.0
+    capped = 0
     for pid, lever_force in acc.items():
         st = O.bodies[pid].state
         w = st.angVel.norm()
-        tau = min(mu_r * lever_force, min(st.inertia) * w / (every * dt)) if w > 0.0 else 0.0
+        demand = mu_r * lever_force
+        tau = min(demand, min(st.inertia) * w / (every * dt)) if w > 0.0 else 0.0
         torque = -tau * st.angVel / w if w > 0.0 else Vector3.Zero
         if every == 1:
             O.forces.addT(pid, torque)
@@ -196,7 +199,29 @@ def apply_object_rolling_torques(mu_r: float, dt: float, every: int = 1) -> int:
             O.forces.setPermT(pid, torque)
             held.add(pid)
         n += int(w > 0.0)
+        demanded += demand
+        applied += tau
+        capped += int(tau < demand)
+    st = OBJECT_ROLLING_STATS
+    st["calls"] += 1
+    st["particles"] += len(acc)
+    st["capped"] += capped
+    st["demanded_Nm"] += demanded
+    st["applied_Nm"] += applied
     return n
+
+
+# Running totals of apply_object_rolling_torques since the last take_object_rolling_stats(): calls, particle
+# updates, updates held at the cap, and the sums of Eq. 7's demanded and of the applied torque magnitude [N m].
+OBJECT_ROLLING_STATS: dict = {"calls": 0, "particles": 0, "capped": 0, "demanded_Nm": 0.0, "applied_Nm": 0.0}
+
+
+def take_object_rolling_stats() -> dict:
+    """The engine's running totals (OBJECT_ROLLING_STATS) since the last call, and reset them."""
+    out = dict(OBJECT_ROLLING_STATS)
+    for k in OBJECT_ROLLING_STATS:
+        OBJECT_ROLLING_STATS[k] = 0 if isinstance(OBJECT_ROLLING_STATS[k], int) else 0.0
+    return out
 
 
 _PERMANENT_TORQUES: set = set()     # bodies holding a permanent torque from apply_object_rolling_torques

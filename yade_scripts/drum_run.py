@@ -17,6 +17,7 @@ import numpy as np
 from yade import InteractionLoop, O, PyRunner
 
 from analysis import angle as angle_mod
+from analysis import frames as frames_mod
 from analysis import run_files
 from analysis.clump_shape import mean_surface_lever
 from analysis.contact_params import rayleigh_time
@@ -41,11 +42,22 @@ def yade_version() -> str:
     return str(yade.config.version)
 
 
-def _clump_arrays(cids: list[int]):
-    """Positions [m] and velocities [m/s] of the clumps' centres of mass, as numpy arrays."""
-    pos = np.array([O.bodies[i].state.pos for i in cids])
-    vel = np.array([O.bodies[i].state.vel for i in cids])
-    return pos, vel
+def _clump_frame(cids: list[int]) -> dict:
+    """The clumps' poses and velocities as analysis.frames stores them: quaternions (w, x, y, z)."""
+    states = [O.bodies[i].state for i in cids]
+    return {"pos": np.array([s.pos for s in states]), "vel": np.array([s.vel for s in states]),
+            "quat": np.array([(q[3], q[0], q[1], q[2]) for q in (s.ori for s in states)]),
+            "angvel": np.array([s.angVel for s in states])}
+
+
+def _member_offsets(cids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Member centres in each clump's body frame (n, m, 3) [m] and radii (n, m), in ``shape.members`` order."""
+    offsets, radii = [], []
+    for c in cids:
+        members = O.bodies[c].shape.members
+        offsets.append([tuple(members[k][0]) for k in members.keys()])
+        radii.append([O.bodies[k].shape.radius for k in members.keys()])
+    return np.array(offsets, dtype=float), np.array(radii, dtype=float)
 
 
 def _sphere_positions(member_ids: np.ndarray) -> np.ndarray:
@@ -74,6 +86,8 @@ class DrumRun:
         # wall seconds [s]: build + fill, inside O.run (YADE's engines; the object-rolling PyRunner is one),
         # this script's sampling between chunks (measurement, progress, time series); checkpoints apart
         self.wall_split = {"build_s": 0.0, "engines_s": 0.0, "sampling_s": 0.0}
+        # object rolling: the engine's totals per phase (contact_model.OBJECT_ROLLING_STATS)
+        self.rolling_stats: dict[str, dict] = {}
 
     # ------------------------------------------------------------------ build
     def _setup(self) -> np.ndarray:
@@ -182,6 +196,7 @@ class DrumRun:
                  "failure": self.failure, "t_settled": getattr(self, "t_settled", None),
                  "t_steady": getattr(self, "t_steady", None), "steady": getattr(self, "steady", False),
                  "wall_s": time.time() - self.t_wall0, "resumed": self.resumed, "wall_split": self.wall_split,
+                 "rolling_stats": self.rolling_stats,
                  "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "save_s": time.time() - t0,
                  "scene_bytes": os.path.getsize(os.path.join(self.work, name))}
         run_files.write_json_atomic(os.path.join(self.work, CHECKPOINT_STATE), state)
@@ -235,6 +250,7 @@ class DrumRun:
             if st.get(k) is not None:
                 setattr(self, k, st[k])
         self.t_wall0 = time.time() - float(st["wall_s"])
+        self.rolling_stats = st.get("rolling_stats", {})
         if "wall_split" in st:
             self.wall_split.update(st["wall_split"])
         else:                                         # a checkpoint written before the split was recorded
@@ -247,6 +263,7 @@ class DrumRun:
             os.remove(ts)
         for row in self.rows:
             run_files.append_timeseries(self.work, row)
+        frames_mod.drop_frames_after(self.work, O.iter)
         contact_model.bind_particles()
         if self.preset["rolling_model"] == "object":   # held torques are not part of the saved scene
             exec(self._object_rolling_command(), {"O": O})
@@ -271,8 +288,11 @@ class DrumRun:
 
     # ------------------------------------------------------------------ measure
     def sample(self, phase: str) -> dict:
-        pos, vel = _clump_arrays(self.clumps)
+        frame = _clump_frame(self.clumps)
+        pos, vel = frame["pos"], frame["vel"]
         row = {"time": O.time, "phase": phase, "iter": O.iter}
+        q = O.bodies[self.facets[0]].state.ori
+        frames_mod.write_frame(self.work, O.iter, O.time, phase, (q[3], q[0], q[1], q[2]), **frame)
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
             self._fail("non-finite positions or velocities")
             return row
@@ -327,6 +347,10 @@ class DrumRun:
         t0 = time.time()
         O.run(self.sample_steps, True)
         t1 = time.time()
+        if self.preset["rolling_model"] == "object":
+            tot = self.rolling_stats.setdefault(phase, {})
+            for k, v in contact_model.take_object_rolling_stats().items():
+                tot[k] = tot.get(k, 0) + v
         row = self.sample(phase)
         self.progress(phase, target_time)
         self.wall_split["engines_s"] += t1 - t0
@@ -389,6 +413,17 @@ class DrumRun:
         w["covers"] = "the whole run" if since is None else f"the run from iteration {since} on (resumed)"
         return w
 
+    def _rolling_summary(self) -> dict | None:
+        """Object rolling: per phase, the share of particle updates held at the engine's cap and the applied
+        over Eq. 7's demanded torque (sums of magnitudes over all updates); None for YADE's own law."""
+        if self.preset["rolling_model"] != "object":
+            return None
+        out = {}
+        for phase, t in self.rolling_stats.items():
+            out[phase] = dict(t, share_capped=t["capped"] / t["particles"] if t.get("particles") else None,
+                              applied_over_demanded=t["applied_Nm"] / t["demanded_Nm"] if t.get("demanded_Nm") else None)
+        return out
+
     def finish(self, yade_batch: str) -> int:
         pr = self.preset
         meas = [r for r in self.rows if r["phase"] == "measure"]
@@ -430,6 +465,7 @@ class DrumRun:
             "resumed_from": self.resumed,
             "checkpoint_wall_s": getattr(self, "checkpoint_cost_s", 0.0),
             "wall_split": self._wall_split_summary(),
+            "object_rolling": self._rolling_summary(),
         }
         if self.failure is None:
             pts, rad, fs = getattr(self, "last_surface", (None, None, None))
@@ -441,6 +477,10 @@ class DrumRun:
                 angle_mod.draw_cross_section(pts, rad, self.drum_r, fs, os.path.join(self.work, "cross_section.png"),
                                              title=title)
         self._remove_checkpoints()
+        offsets, radii = _member_offsets(self.clumps)
+        packed = frames_mod.pack_frames(self.work, offsets, radii)
+        summary["frames"] = {"file": frames_mod.FRAMES_FILE, "n_frames": len(self.rows),
+                             "bytes": os.path.getsize(packed)} if packed else None
         summary["files"] = run_files.file_digests(self.work)
         run_files.write_summary(self.work, summary)
         run_files.publish(self.work, self.out_dir)

@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 
+from analysis import frames as fr
 from analysis import run_files
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -99,6 +100,37 @@ def test_timeseries_snapshot_and_picture_match_the_summary(tiny_run):
     assert (folder / "cross_section.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_frames_rebuild_the_snapshot_and_follow_the_samples(tiny_run):
+    """frames.npz: one frame per sample (same iterations as timeseries.csv), checksummed in the summary; the
+    last frame's clump poses rebuild the snapshot's sphere centres (written from YADE's own member
+    positions) to 1e-6 m, and the member offsets are the clump template's spheres up to a rigid motion."""
+    _, folder = tiny_run
+    s = run_files.read_summary(str(folder))
+    assert "frames.npz" in s["files"] and s["frames"]["n_frames"] > 0
+    f = fr.read_frames(str(folder))
+    rows = list(csv.DictReader(open(folder / "timeseries.csv")))
+    assert [int(r["iter"]) for r in rows] == list(f.iter)
+    assert [r["phase"] for r in rows] == [fr.PHASES[k] for k in f.phase]
+    assert f.pos.shape == (len(rows), 20, 3) and f.member_offsets.shape == (20, 12, 3)
+    pts, rad = run_files.read_snapshot(str(folder / "snapshot.csv.gz"))
+    rebuilt, radii = fr.frame_spheres(f, f.n_frames - 1)
+    assert np.abs(rebuilt - pts).max() < 1e-6
+    assert radii == pytest.approx(rad, rel=1e-6)
+    tpl = json.load(open(folder.parents[2] / "clump_template.json"))
+    def pair_distances(c):
+        return np.sort(np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2).ravel())
+    # YADE's clump frame sits at the members' volume centroid (overlaps counted twice), not the template's
+    # union centre of mass, so the offsets are the template up to a rotation and a shift: same pair distances
+    want = pair_distances(np.asarray(tpl["spheres"])[:, :3])
+    for offsets in f.member_offsets:
+        assert pair_distances(offsets) == pytest.approx(want, abs=1e-9)
+    # the drum's orientation turns at 25 rpm between two measuring frames
+    k0, k1 = f.in_phase("measure")[:2]
+    rel = fr.quat_to_matrix(f.drum_quat[k1]) @ fr.quat_to_matrix(f.drum_quat[k0]).T
+    turned = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
+    assert turned / (f.time[k1] - f.time[k0]) == pytest.approx(25.0 * 2 * np.pi / 60, rel=1e-3)
+
+
 def test_a_finished_run_is_not_recomputed(tiny_run):
     proc, folder = tiny_run
     before = (folder / "summary.json").read_bytes()
@@ -153,6 +185,12 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     s = run_files.read_summary(str(study / "runs" / "tinyobject" / "run27"))
     assert s is not None and s["failure"] is None and s["preset_settings"]["rolling_model"] == "object"
     assert s["angle"]["mean_deg"] is not None
+    # the engine's record of its cap: every step an update, applied <= demanded, the share capped a fraction
+    rec = s["object_rolling"]["measure"]
+    calls = sum(t["calls"] for t in s["object_rolling"].values())
+    assert abs(calls - s["steps"] / s["preset_settings"]["object_rolling_every"]) <= 2
+    assert 0 < rec["applied_Nm"] <= rec["demanded_Nm"] and 0 <= rec["share_capped"] <= 1
+    assert rec["applied_over_demanded"] == pytest.approx(rec["applied_Nm"] / rec["demanded_Nm"])
 
 
 def _kill_at_checkpoint(study, preset: str, phase: str, min_phase_time: float) -> dict:
@@ -209,6 +247,8 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     kept = [int(r["iter"]) for r in state["rows"]]
     assert iters[:len(kept)] == kept and iters[len(kept)] > state["iter"]
     assert not [f for f in os.listdir(out) if f.startswith("checkpoint")]
+    # frames: those after the checkpoint were dropped with the samples, so the two still agree
+    assert list(fr.read_frames(str(out)).iter) == iters and not (out / fr.FRAME_DIR).exists()
 
 
 def test_a_damaged_checkpoint_scene_makes_the_run_start_over(tiny_run):

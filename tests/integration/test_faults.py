@@ -212,6 +212,15 @@ def _flip_gzip_byte(folder):
     p.write_bytes(bytes(data))
 
 
+def _flip_byte(name):
+    def f(folder):
+        p = folder / name
+        data = bytearray(p.read_bytes())
+        data[len(data) // 2] ^= 0xFF
+        p.write_bytes(bytes(data))
+    return f
+
+
 def _edit_summary_keep_json_valid(folder):
     p = folder / "summary.json"
     s = json.loads(p.read_text())
@@ -227,6 +236,9 @@ CORRUPTIONS = {
     "snapshot_truncated": _truncate("snapshot.csv.gz", 0.6),
     "snapshot_byte_flipped": _flip_gzip_byte,
     "png_truncated": _truncate("cross_section.png", 0.5),
+    "frames_truncated": _truncate("frames.npz", 0.6),
+    "frames_byte_flipped": _flip_byte("frames.npz"),
+    "frames_missing": lambda folder: (folder / "frames.npz").unlink(),
 }
 
 

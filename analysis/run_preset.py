@@ -28,6 +28,10 @@ DEFAULTS: dict[str, object] = {
                                          # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
                                          # rotation, R_i per contact (contact_model.apply_object_rolling_torques)
     "object_rolling_every": 10,          # 'object': steps between updates of the (held) torques
+    "object_rolling_demand_every": None, # 'object': None = Eq. 7's demand recomputed at every update (the
+                                         # reference engine); K = torques applied every step (needs
+                                         # object_rolling_every = 1), demand from the contacts every K steps
+                                         # (contact_model.ObjectRolling: the same physics at a tenth of the cost)
     "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
     "fill_max_failures": 3000,           # consecutive rejected tries that end a round
     "fill_settle_time": 0.08,            # s of settling between rounds
@@ -97,6 +101,13 @@ def preset_settings(study: Study, name: str) -> dict:
     if isinstance(s["object_rolling_every"], bool) or not isinstance(s["object_rolling_every"], int) \
             or s["object_rolling_every"] < 1:
         raise InputError(f"{src}: object_rolling_every = {s['object_rolling_every']!r} must be an integer >= 1")
+    k = s["object_rolling_demand_every"]
+    if k is not None:
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise InputError(f"{src}: object_rolling_demand_every = {k!r} must be an integer >= 1")
+        if s["object_rolling_every"] != 1:
+            raise InputError(f"{src}: object_rolling_demand_every needs object_rolling_every = 1 (the torques "
+                             f"are applied every step; it is {s['object_rolling_every']!r})")
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")

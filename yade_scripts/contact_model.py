@@ -17,7 +17,9 @@ rolling_friction, interface_energy [J/m^2]. Mapping (measured numbers in docs/co
 """
 from __future__ import annotations
 
+import gc
 import math
+import os
 
 from yade import (FrictMat, Vector3, Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop, MatchMaker,
                   Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin, O, Sphere)
@@ -239,4 +241,117 @@ def bind_particles() -> int:
             of[b.id] = b.clumpId if b.isClumpMember else b.id
     _PARTICLE_OF.clear()
     _PARTICLE_OF.update(n_bodies=len(O.bodies), of=of)
+    _OBJECT_ROLLING.clear()             # ObjectRolling engines bind themselves again on their next call
     return len(of)
+
+
+class ObjectRolling:
+    """Eq. 7 on each particle's own rotation (as apply_object_rolling_torques), split by cost: the demand
+    D_p = mu_r sum_c(R_c |Fn_c|) of each particle (the walk over the contacts, the expensive part) is
+    recomputed every ``demand_every`` calls; the torque -min(D_p, I_min |omega| / dt) omega/|omega| is applied
+    at every call (O.forces.addT: call it every step). The cap then only stops a spin within one step, and the
+    demand is at most ``demand_every`` steps old. SI units. Bound to the scene it first sees; binds again
+    when the number of bodies changes, the scene carries no tag of this binding (a scene made or saved
+    elsewhere), or the iteration went back (O.load of an earlier state in this process). After loading a
+    scene at the iteration last seen, call bind_particles() (which drops every engine's binding)."""
+
+    def __init__(self, mu_r: float, demand_every: int):
+        if demand_every < 1:
+            raise ValueError(f"demand_every {demand_every!r} must be >= 1")
+        self.mu_r, self.demand_every = float(mu_r), int(demand_every)
+        self.calls = 0
+        self.n_bodies = -1
+        self.last_iter = -1
+        self.items: list = []          # (particle id, its State, I_min [kg m^2], demand [N m]) per particle
+
+    def _bind(self) -> None:
+        of = {}
+        for b in O.bodies:
+            if b is not None and isinstance(b.shape, Sphere):
+                of[b.id] = b.clumpId if b.isClumpMember else b.id
+        self.of = of
+        self.particles = sorted(set(of.values()))
+        self.states = {p: O.bodies[p].state for p in self.particles}
+        self.imin = {p: min(st.inertia) for p, st in self.states.items()}    # clumps' inertia does not change
+        self.n_bodies = len(O.bodies)
+        _BIND_COUNT[0] += 1
+        self.token = f"{os.getpid()}-{_BIND_COUNT[0]}"
+        O.tags["object_rolling_bound"] = self.token     # a scene loaded or made since carries another tag
+
+    def _bound_to_this_scene(self) -> bool:
+        tags = O.tags
+        return (self.n_bodies == len(O.bodies) and O.iter >= self.last_iter
+                and "object_rolling_bound" in tags.keys() and tags["object_rolling_bound"] == self.token)
+
+    def update_demand(self) -> None:
+        """D_p for every particle from the current contacts (walls get nothing)."""
+        if not self._bound_to_this_scene():
+            self._bind()
+        self.last_iter = O.iter
+        states, get = self.states, self.of.get
+        acc = dict.fromkeys(self.particles, 0.0)
+        pos = {p: st.pos for p, st in states.items()}
+        # the list of ~2k interaction wrappers would trigger Python's cyclic collector, whose full passes over
+        # the interpreter's heap doubled this walk's cost on average (measured): nothing here makes cycles
+        was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            for i in O.interactions.all(True):
+                cpt = i.geom.contactPoint
+                fn = i.phys.normalForce.norm()
+                p = get(i.id1)
+                if p is not None:
+                    acc[p] += (cpt - pos[p]).norm() * fn
+                p = get(i.id2)
+                if p is not None:
+                    acc[p] += (cpt - pos[p]).norm() * fn
+        finally:
+            if was_enabled:
+                gc.enable()
+        mu_r, imin = self.mu_r, self.imin
+        self.items = [(p, states[p], imin[p], mu_r * d) for p, d in acc.items() if d > 0.0]
+
+    def step(self, dt: float) -> int:
+        """Apply this step's torques (recomputing the demand first when due); returns the particles torqued."""
+        if self.calls % self.demand_every == 0 or not self._bound_to_this_scene():
+            self.update_demand()
+        self.calls += 1
+        self.last_iter = O.iter
+        add, inv_dt = O.forces.addT, 1.0 / dt
+        demanded = applied = 0.0
+        capped = n = 0
+        for p, st, imin, d in self.items:
+            w = st.angVel
+            wn = w.norm()
+            demanded += d
+            if wn > 0.0:
+                tau = imin * wn * inv_dt
+                if tau < d:
+                    capped += 1
+                else:
+                    tau = d
+                add(p, w * (-tau / wn))
+                applied += tau
+                n += 1
+            else:
+                capped += 1
+        tot = OBJECT_ROLLING_STATS
+        tot["calls"] += 1
+        tot["particles"] += len(self.items)
+        tot["capped"] += capped
+        tot["demanded_Nm"] += demanded
+        tot["applied_Nm"] += applied
+        return n
+
+
+_OBJECT_ROLLING: dict = {}          # (mu_r, demand_every) -> ObjectRolling of this process
+_BIND_COUNT = [0]
+
+
+def object_rolling_step(mu_r: float, dt: float, demand_every: int) -> int:
+    """PyRunner entry of ObjectRolling (iterPeriod = 1, between the InteractionLoop and NewtonIntegrator)."""
+    key = (float(mu_r), int(demand_every))
+    eng = _OBJECT_ROLLING.get(key)
+    if eng is None:
+        eng = _OBJECT_ROLLING[key] = ObjectRolling(mu_r, demand_every)
+    return eng.step(dt)

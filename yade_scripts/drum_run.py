@@ -111,10 +111,12 @@ class DrumRun:
         return spheres
 
     def _object_rolling_command(self) -> str:
-        pr = self.preset
+        pr, mu_r = self.preset, float(self.params["rolling_friction"])
+        if pr["object_rolling_demand_every"] is not None:      # every step, demand every K steps
+            return ("import yade_scripts.contact_model as _cm; "
+                    f"_cm.object_rolling_step({mu_r!r}, O.dt, {int(pr['object_rolling_demand_every'])})")
         return ("import yade_scripts.contact_model as _cm; "
-                f"_cm.apply_object_rolling_torques({float(self.params['rolling_friction'])!r}, O.dt, "
-                f"{int(pr['object_rolling_every'])})")
+                f"_cm.apply_object_rolling_torques({mu_r!r}, O.dt, {int(pr['object_rolling_every'])})")
 
     def build(self) -> None:
         t_build = time.time()

@@ -34,6 +34,8 @@ def _study_with(tmp_path, extra):
     ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
     ("object_rolling_every = 0", "object_rolling_every = 0 must be an integer >= 1"),
     ("rolling_model = 'object'\nrolling_lever = 'particle'", "each contact's own lever"),
+    ("object_rolling_demand_every = 0\nobject_rolling_every = 1", "object_rolling_demand_every = 0 must be an integer >= 1"),
+    ("object_rolling_demand_every = 10", "needs object_rolling_every = 1"),
     ("wall_friction = -0.1", "outside the allowed range"),
     ("colour = 3", "unknown key 'colour'"),
     ("sample_interval = 'fast'", "sample_interval = 'fast' must be a number"),
@@ -68,3 +70,9 @@ def test_template_checks(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(InputError, match="not valid JSON"):
         load_template(str(bad))
+
+
+def test_the_corrected_model_preset_applies_eq7_every_step():
+    s = preset_settings(load_study(STUDY), "paper_eq7")
+    assert (s["rolling_model"], s["object_rolling_every"], s["object_rolling_demand_every"]) == ("object", 1, 10)
+    assert preset_settings(load_study(STUDY), "paper_object_rolling")["object_rolling_demand_every"] is None

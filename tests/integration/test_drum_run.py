@@ -36,7 +36,9 @@ target_se_deg = 2.0
 """
 MULTI_ROUND_FILL = TINY.replace("[presets.tinyrun]", "[presets.tinyfill]") + "fill_max_failures = 20\n"
 OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'rolling_model = "object"\n'
-RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]")
+# the corrected model's engine (preset paper_eq7): torques every step, demand every 10 steps
+RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") + \
+    "object_rolling_every = 1\nobject_rolling_demand_every = 10\n"
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 
 
@@ -224,8 +226,8 @@ def _kill_at_checkpoint(study, preset: str, phase: str, min_phase_time: float) -
 def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     """SIGKILL during spin-up (a checkpoint after every sample: DRUM_CHECKPOINT_S=0), then the same job again:
     it loads the last checkpoint instead of starting over, keeps the samples before it, and finishes a valid
-    run that says where it resumed; no checkpoint file is left in the published folder. Object rolling, whose
-    held torques are not part of YADE's saved scene, is the model used."""
+    run that says where it resumed; no checkpoint file is left in the published folder. Object rolling as the
+    corrected model applies it (ObjectRolling, bound again to the loaded scene) is the model used."""
     _, folder = tiny_run
     study = folder.parents[2]
     state = _kill_at_checkpoint(study, "tinyresume", "spinup", 0.03)
@@ -247,6 +249,8 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     kept = [int(r["iter"]) for r in state["rows"]]
     assert iters[:len(kept)] == kept and iters[len(kept)] > state["iter"]
     assert not [f for f in os.listdir(out) if f.startswith("checkpoint")]
+    # the engine ran every step, before and after the resume (its totals are carried by the checkpoint)
+    assert abs(sum(t["calls"] for t in s["object_rolling"].values()) - s["steps"]) <= 3
     # frames: those after the checkpoint were dropped with the samples, so the two still agree
     assert list(fr.read_frames(str(out)).iter) == iters and not (out / fr.FRAME_DIR).exists()
 

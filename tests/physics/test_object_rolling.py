@@ -21,13 +21,17 @@ MU_R = 0.125
 R = sc.RADIUS
 
 
-def _scene(static_friction: float = 0.5, every: int = 1):
+def _scene(static_friction: float = 0.5, every: int = 1, demand_every: int | None = None):
+    """demand_every: None = the reference engine (apply_object_rolling_torques, held ``every`` steps);
+    K = ObjectRolling (torques every step, demand every K steps)."""
     p = sc.params(rolling_friction=0.0, interface_energy=0.0,      # YADE's rolling spring off
                   static_friction=static_friction)
     mat, wall = sc.scene(p, "exact", gravity=(0, 0, -9.81), dt_fraction=0.2)
     builtins.cm = cm                                               # PyRunner commands run in builtins' scope
-    O.engines = O.engines[:3] + [PyRunner(command=f"cm.apply_object_rolling_torques({MU_R}, O.dt, {every})",
-                                          iterPeriod=every)] + O.engines[3:]
+    command = (f"cm.apply_object_rolling_torques({MU_R}, O.dt, {every})" if demand_every is None
+               else f"cm.object_rolling_step({MU_R}, O.dt, {demand_every})")
+    O.engines = O.engines[:3] + [PyRunner(command=command, iterPeriod=every if demand_every is None else 1)] \
+        + O.engines[3:]
     return mat, sc.floor(wall)
 
 
@@ -90,3 +94,68 @@ def test_a_stale_particle_map_is_not_used():
     fns = [O.interactions[floor, m].phys.normalForce.norm() for m in members]
     rate = _spin_decay(cid, 3.0, 60)
     assert rate == pytest.approx(MU_R * math.hypot(R, R) * sum(fns) / _inertia_z(cid), rel=5e-3)
+
+
+@pytest.mark.parametrize("demand_every", [1, 10])
+def test_split_engine_sphere_spin_decays_at_mu_r_r_fn_over_i(demand_every):
+    """ObjectRolling (torques every step, Eq. 7's demand every K steps): the same closed form."""
+    mat, floor = _scene(demand_every=demand_every)
+    s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
+    O.run(3000, True)
+    fn = O.interactions[floor, s].phys.normalForce.norm()
+    rate = _spin_decay(s, 5.0, 100)
+    assert rate == pytest.approx(MU_R * R * fn / O.bodies[s].state.inertia[2], rel=2e-3)
+
+
+@pytest.mark.parametrize("demand_every", [1, 10])
+def test_split_engine_clump_lever_and_stop_without_chatter(demand_every):
+    mat, floor = _scene(static_friction=0.0, demand_every=demand_every)
+    cid, members = O.bodies.appendClumped([utils.sphere((-R, 0, R * 0.999), R, material=mat),
+                                           utils.sphere((R, 0, R * 0.999), R, material=mat)])
+    O.run(4000, True)
+    fns = [O.interactions[floor, m].phys.normalForce.norm() for m in members]
+    rate = _spin_decay(cid, 3.0, 60)
+    assert rate == pytest.approx(MU_R * math.hypot(R, R) * sum(fns) / _inertia_z(cid), rel=5e-3)
+    O.run(4000, True)
+    assert abs(O.bodies[cid].state.angVel[2]) < 1e-3
+    rec = cm.take_object_rolling_stats()
+    assert rec["calls"] > 0 and 0 < rec["applied_Nm"] <= rec["demanded_Nm"]
+
+
+def test_split_engine_at_k_1_applies_the_reference_engines_torque():
+    """At demand_every = 1 the split engine is the reference engine at every = 1, term for term: the same
+    spins after 300 steps of three clumps spinning on the floor and on each other (to rounding)."""
+    spins = []
+    cm.take_object_rolling_stats()
+    for demand_every in (None, 1):
+        mat, floor = _scene(static_friction=0.3, every=1, demand_every=demand_every)
+        ids = []
+        for k, x in enumerate((-3 * R, 0.0, 3 * R)):
+            cid, _ = O.bodies.appendClumped([utils.sphere((x - 0.6 * R, 0, R * 0.999), R, material=mat),
+                                             utils.sphere((x + 0.6 * R, 0, R * 0.999 + 0.2 * R), R, material=mat)])
+            ids.append(cid)
+        O.run(2000, True)
+        for k, cid in enumerate(ids):
+            O.bodies[cid].state.angVel = (0.5 * k, 0.2, 3.0 - k)
+            O.bodies[cid].state.angMom = O.bodies[cid].state.inertia[0] * O.bodies[cid].state.angVel
+        O.run(300, True)
+        spins.append([tuple(O.bodies[c].state.angVel) for c in ids])
+    import numpy as np
+    ref, split = np.array(spins[0]), np.array(spins[1])
+    assert np.abs(split - ref).max() <= 1e-9 * np.abs(ref).max()
+    assert cm.take_object_rolling_stats()["applied_Nm"] > 0           # and torques were applied
+
+
+def test_split_engine_binds_again_after_the_scene_is_replaced():
+    """A scene replaced by one with the same number of bodies (a resume's O.load) is bound again: the
+    torque goes to the new scene's particle, not to the old scene's state."""
+    mat, floor = _scene(static_friction=0.0, demand_every=10)
+    s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
+    O.run(3000, True)
+    path = "/tmp/test_object_rolling_rebind.yade"
+    O.save(path)
+    O.run(20, True)                    # bound to this scene now
+    O.load(path)
+    fn = O.interactions[floor, s].phys.normalForce.norm()
+    rate = _spin_decay(s, 5.0, 100)
+    assert rate == pytest.approx(MU_R * R * fn / O.bodies[s].state.inertia[2], rel=2e-3)

@@ -29,6 +29,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "angle": ("analysis.cli_angle", "dynamic angle of repose (free-surface line fit) from a CSV of spheres x,y,z,r"),
     "collect": ("analysis.cli_report", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),
     "report": ("analysis.cli_report", "write the study report of a preset (YADE vs the paper's EDEM and Eq. 13)"),
+    "inspect": ("analysis.cli_inspect", "a run's animation, flow field and four angle estimators, from its frames"),
 }
 
 

@@ -11,7 +11,7 @@ YADE_PY := /usr/lib/x86_64-linux-gnu/yade-double/py
 export PYTHONPATH := $(CURDIR):$(YADE_PY)
 
 # Debian packages the project needs; installed only when missing.
-DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplotlib python3-pytest python3-scipy iproute2
+DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplotlib python3-pytest python3-scipy python3-pil iproute2
 # ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
 TEST_PKGS := slurm-wlm munge
 

@@ -293,3 +293,27 @@ def test_a_checkpoint_of_other_settings_is_not_resumed(tiny_run):
     assert "other parameters or preset settings; starting over" in proc.stdout and "fill round 0" in proc.stdout
     s = run_files.read_summary(str(work.parent / "run28"))
     assert s is not None and s["resumed_from"] == [] and s["failure"] is None
+
+
+def test_inspect_reads_the_runs_frames_and_refuses_a_run_without(tiny_run, tmp_path):
+    """analysis inspect on the tiny run: flow figure, GIF (one picture per frame) and inspect.json whose
+    line-fit mean is the summary's angle; a run folder without frames.npz gives one line and exit 2."""
+    _, folder = tiny_run
+    out = tmp_path / "inspect"
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    proc = subprocess.run([sys.executable, "-m", "analysis", "inspect", "--run", str(folder), "--out", str(out)],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    res = json.load(open(out / "inspect.json"))
+    s = run_files.read_summary(str(folder))
+    assert res["estimators"]["free_surface"]["mean_deg"] == pytest.approx(s["angle"]["mean_deg"], rel=1e-4)
+    assert res["estimators"]["free_surface"]["n_valid"] == s["angle"]["n_samples"]
+    assert (out / "flow.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from PIL import Image
+    assert Image.open(out / "animation.gif").n_frames == s["frames"]["n_frames"]
+    bare = tmp_path / "bare"
+    shutil.copytree(folder, bare)
+    (bare / "frames.npz").unlink()
+    proc = subprocess.run([sys.executable, "-m", "analysis", "inspect", "--run", str(bare), "--out", str(tmp_path / "o2")],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "frames" in proc.stderr, proc.stderr

@@ -9,7 +9,9 @@ anything else is ``status = missing`` with the reason. Angles in degrees;
 
 Columns: run, x1..xk, phi, phi_sd, phi_se, n_samples, sigma_pct, inconsistent (0/1),
 reason (flags or failure, joined by '; '), status (ok / inconsistent / failed / missing),
-the physical parameters (SI, from the design), com_angle, dt [s], steps, wall_time_s [s],
+the physical parameters (SI, from the design), com_angle, the flowing layer's depth at mid-chord in particle
+diameters and the surface velocity [m/s] of the measuring phase (``flow_layer_depth_dp``,
+``surface_velocity``: analysis.flow_field, from the run's frames; NaN for runs without), dt [s], steps, wall_time_s [s],
 threads, n_particles, plus provenance columns (yade_version, date, host, machine, seed, folder).
 """
 from __future__ import annotations
@@ -27,6 +29,8 @@ from analysis import run_files
 from analysis.design import design_from_study
 from analysis.error_metrics import sigma_pct
 from analysis.errors import InputError
+from analysis.flow_field import analyse_flow
+from analysis.frames import FRAMES_FILE, read_frames
 from analysis.run_preset import run_folder
 from analysis.study import Study, load_study
 
@@ -90,9 +94,28 @@ def summary_row(summary: dict, phi_exp: float) -> dict:
     }
 
 
+FLOW_COLUMNS = ("flow_layer_depth_dp", "surface_velocity")
+
+
+def flow_columns(folder: str, summary: dict) -> dict:
+    """The two flow observables of a finished run's measuring phase, from its frames (NaN without frames,
+    for a failed run, or when the flow cannot be read); depth in particle diameters, velocity in m/s."""
+    out = dict.fromkeys(FLOW_COLUMNS, math.nan)
+    if summary.get("status") == "failed" or not os.path.exists(os.path.join(folder, FRAMES_FILE)):
+        return out
+    pr = summary.get("preset_settings") or {}
+    try:
+        fa = analyse_flow(read_frames(folder), 0.5 * float(pr["drum_diameter"]), drum_length=float(pr["drum_length"]))
+    except (InputError, KeyError, ValueError):
+        return out
+    out["flow_layer_depth_dp"] = _num(fa.layer.depth_dp)
+    out["surface_velocity"] = _num(fa.surface_velocity_m_s)
+    return out
+
+
 def _empty_row(reason: str) -> dict:
     row = {c: math.nan for c in ("phi", "phi_sd", "phi_se", "n_samples", "sigma_pct", "com_angle", "dt", "steps",
-                                 "wall_time_s", "threads", "n_particles", "seed")}
+                                 "wall_time_s", "threads", "n_particles", "seed") + FLOW_COLUMNS}
     row.update({"inconsistent": 0, "reason": reason, "status": "missing", "yade_version": "", "date": "",
                 "host": "", "machine": "", "preset": ""})
     return row
@@ -125,11 +148,12 @@ def collect(study_dir: str | Path, preset: str, phi_exp: float | None = None) ->
             row = _empty_row(mm)
         else:
             row = summary_row(s, phi_exp)
+            row.update(flow_columns(folder, s))
         row.update({"run": run, **{k: float(d[k]) for k in keys}, **{n: float(d[n]) for n in names},
                     "folder": os.path.relpath(folder, study.directory)})
         rows.append(row)
     cols = (["run"] + keys + ["phi", "phi_sd", "phi_se", "n_samples", "sigma_pct", "inconsistent", "reason",
-                             "status"] + names + ["com_angle", "dt", "steps", "wall_time_s", "threads",
+                             "status"] + names + ["com_angle", *FLOW_COLUMNS, "dt", "steps", "wall_time_s", "threads",
                                                   "n_particles"] + list(PROVENANCE))
     return pd.DataFrame(rows)[cols]
 

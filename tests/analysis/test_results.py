@@ -172,3 +172,33 @@ def test_unknown_preset_is_input_error(tmp_path):
     d = make_study(tmp_path)
     with pytest.raises(InputError, match="no preset 'nosuch'"):
         collect(d, "nosuch")
+
+
+def test_collect_carries_the_flow_of_runs_with_frames(tmp_path):
+    """A run with frames.npz gets its measuring phase's flowing-layer depth (particle diameters) and surface
+    velocity in results.csv; runs without frames get NaN. The frames are a synthetic bed whose streamwise
+    velocity changes sign at a known depth (closed form, as in tests/analysis/test_flow_field.py)."""
+    import dataclasses
+    import json
+    import math
+    from analysis.angle import segment_half_angle_rad
+    from analysis.frames import FRAMES_FILE
+    from analysis.synthetic_flow import shear_bed_frames
+    study = make_study(tmp_path)
+    with_frames = write_fake_run(study, 27, 54.0, 2.0)
+    write_fake_run(study, 28, 55.0, 2.0)
+    omega, big_r, fill, layer, u = 25.0 * 2 * math.pi / 60, 0.05, 0.35, 0.02, 0.3
+    fr = shear_bed_frames(n_clumps=700, n_frames=30, drum_radius=big_r, angle_deg=40.0, fill_fraction=fill,
+                          omega=omega, layer_depth=layer, surface_speed=u, seed=3)
+    np.savez_compressed(with_frames / FRAMES_FILE, **dataclasses.asdict(fr))
+    s = json.loads((with_frames / "summary.json").read_text())
+    s["preset_settings"] = {"drum_diameter": 2 * big_r, "drum_length": 0.1}
+    run_files.write_summary(str(with_frames), s)
+    df = collect(study, PRESET).set_index("run")
+    h0 = -big_r * math.cos(segment_half_angle_rad(fill))
+    depth = u * layer / (u - omega * (h0 - layer))
+    assert df.loc[27, "flow_layer_depth_dp"] * 7.83e-3 == pytest.approx(depth, abs=5e-3)
+    # the top layer's clump centres lie 3.9-7.8 mm deep (one radius at least): between v_s there
+    v_s = [u + (omega * (h0 - layer) - u) * xi / layer for xi in (7.83e-3, 3.915e-3)]
+    assert v_s[0] < df.loc[27, "surface_velocity"] < v_s[1]
+    assert math.isnan(df.loc[28, "flow_layer_depth_dp"]) and math.isnan(df.loc[28, "surface_velocity"])

@@ -8,6 +8,7 @@ Angles in degrees; coded factors x1..x5; physical values SI. No YADE.
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -20,6 +21,7 @@ import pandas as pd
 
 from analysis import paper, results, run_files
 from analysis.errors import InputError
+from analysis.run_inspection import default_out, inspect_run, is_current
 from analysis.response_surface import Fit, fit_quadratic, fit_terms, matrix_form, quadratic_terms, read_runs_csv, select_runs
 from analysis.study import Study, load_study
 from analysis.intervals import contiguous_ranges
@@ -763,6 +765,48 @@ def section_figures(c: Context) -> list[str]:
     return lines
 
 
+def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
+    """Runs that carry frames: their animation, flow figure and angle estimators (analysis.run_inspection,
+    made here when missing or older than the run's frames, if ``with_figures``), one table row each."""
+    rows = []
+    for r in c.df.itertuples():
+        run_dir = str(c.study.directory / r.folder)
+        if r.status in ("missing", "failed") or not os.path.exists(os.path.join(run_dir, "frames.npz")):
+            continue
+        out = default_out(run_dir, c.preset) if c.out == c.study.directory / "report" / c.preset \
+            else str(c.out / "inspect" / os.path.basename(run_dir))
+        if with_figures and not is_current(run_dir, out):
+            inspect_run(run_dir, out)
+        js = os.path.join(out, "inspect.json")
+        if not os.path.exists(js):
+            continue
+        with open(js, encoding="utf-8") as f:
+            res = json.load(f)
+        e, fl = res["estimators"], res["flow"]
+
+        def deg(name):
+            v = e.get(name, {}).get("mean_deg")
+            return "-" if v is None else f"{v:.2f}"
+        rel = os.path.relpath(out, c.out)
+        links = f"[flow]({rel}/flow.png)" + (f", [animation]({rel}/animation.gif)" if "animation.gif" in res["files"] else "")
+        depth = fl.get("flowing_layer_depth_dp")
+        vel = fl.get("surface_velocity_m_s")
+        rows.append([str(int(r.run)), deg("free_surface"), deg("end_wall"), deg("projected_image"), deg("time_averaged"),
+                     "-" if depth is None else f"{depth:.2f}", "-" if vel is None else f"{vel:.3f}",
+                     f"{fl.get('wall_rotation_ratio', float('nan')):.2f}", links])
+    if not rows:
+        return []
+    lines = ["## Inside the runs", "",
+             "Runs that carry frames (`frames.npz`): the angle by four estimators on the measuring frames "
+             "(`analysis/angle_methods.py`; free_surface is the reported one, docs/angle_measurement.md), the "
+             "flowing layer's depth at mid-chord in particle diameters, the surface velocity [m/s] and the wall "
+             "layer's rotation over the drum's (`analysis/flow_field.py`), with each run's velocity figure and "
+             "animation. Remake one with `python3 -m analysis inspect --run runs/<preset>/runNN`.", ""]
+    lines += md_table(["run", "free_surface", "end_wall", "projected_image", "time_averaged", "layer [d_p]",
+                       "surface v", "wall", "figures"], rows, "rrrrrrrrl")
+    return lines + [""]
+
+
 def section_provenance(c: Context) -> list[str]:
     d = c.df[c.df["status"] != "missing"]
 
@@ -816,7 +860,7 @@ def write_report(study_dir: str | Path, preset: str, out_dir: str | Path | None 
     cal_lines, _ = section_calibration(c, n_starts)
     md = (section_header(c) + section_answers(c) + section_table2(c) + section_surface(c) + cal_lines
           + section_confirmation(c) + section_diagnosis(c, with_figures) + section_figures(c)
-          + section_provenance(c))
+          + section_inside_runs(c, with_figures) + section_provenance(c))
     path = c.out / "report.md"
     run_files.write_text_atomic(str(path), "\n".join(md))
     return path

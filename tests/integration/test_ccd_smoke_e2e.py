@@ -43,6 +43,11 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
     assert "| YADE (this project, preset `smoke`), the runs the surface is fitted on |" in report
     every = study / "report" / "smoke" / "diagnosis_all_runs.json"
     assert every.is_file() == r21_out and (not r21_out or json.loads(every.read_text())["n_runs"] == len(ok))
+    # every finished run carries frames; the report links each one's flow figure and animation, which exist
+    inside = report.split("## Inside the runs", 1)[1].split("\n## ", 1)[0]
+    links = [ln.split("](", 1)[1].split(")", 1)[0] for ln in inside.splitlines() if "[flow](" in ln]
+    assert len(links) == len(ok) and all((study / "report" / "smoke" / p).is_file() for p in links)
+    assert (study / "report" / "smoke" / links[0].replace("flow.png", "animation.gif")).is_file()
     print(f"smoke CCD wall time {wall:.0f} s")
     stamps = {p: p.stat().st_mtime_ns for p in (study / "runs" / "smoke").glob("run*/summary.json")}
     second = subprocess.run(["make", "-s", "ccd", f"STUDY={study}", "PRESET=smoke"], cwd=ROOT,

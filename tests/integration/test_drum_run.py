@@ -310,7 +310,7 @@ def test_inspect_reads_the_runs_frames_and_refuses_a_run_without(tiny_run, tmp_p
     assert res["estimators"]["free_surface"]["n_valid"] == s["angle"]["n_samples"]
     assert (out / "flow.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image
-    assert Image.open(out / "animation.gif").n_frames == s["frames"]["n_frames"]
+    assert Image.open(out / "animation.gif").n_frames == len(fr.read_frames(str(folder)).in_phase("measure"))
     bare = tmp_path / "bare"
     shutil.copytree(folder, bare)
     (bare / "frames.npz").unlink()

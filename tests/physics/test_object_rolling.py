@@ -50,10 +50,11 @@ def _inertia_z(body: int) -> float:
     return sum(rot[2, k] ** 2 * st.inertia[k] for k in range(3))
 
 
-@pytest.mark.parametrize("every", [1, 10])
-def test_sphere_spin_decays_at_mu_r_r_fn_over_i(every):
-    """every = 10: a permanent torque refreshed every 10 steps gives the same decay."""
-    mat, floor = _scene(every=every)
+@pytest.mark.parametrize("every,demand_every", [(1, None), (10, None), (1, 1), (1, 10)])
+def test_sphere_spin_decays_at_mu_r_r_fn_over_i(every, demand_every):
+    """every = 10: a permanent torque refreshed every 10 steps gives the same decay; demand_every: the split
+    engine (ObjectRolling: torques every step, Eq. 7's demand every K steps) too."""
+    mat, floor = _scene(every=every, demand_every=demand_every)
     s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
     O.run(3000, True)
     fn = O.interactions[floor, s].phys.normalForce.norm()
@@ -62,10 +63,13 @@ def test_sphere_spin_decays_at_mu_r_r_fn_over_i(every):
     assert rate == pytest.approx(MU_R * R * fn / O.bodies[s].state.inertia[2], rel=2e-3)
 
 
-@pytest.mark.parametrize("every,bound", [(1, False), (10, False), (10, True)])
-def test_clump_spin_uses_the_distance_from_the_clump_centre_and_stops_without_chatter(every, bound):
-    """bound: the sphere -> particle map of cm.bind_particles (the drum's fast path) gives the same decay."""
-    mat, floor = _scene(static_friction=0.0, every=every)   # off-axis contacts: Coulomb friction would brake it too
+@pytest.mark.parametrize("every,bound,demand_every", [(1, False, None), (10, False, None), (10, True, None),
+                                                     (1, False, 1), (1, False, 10)])
+def test_clump_spin_uses_the_distance_from_the_clump_centre_and_stops_without_chatter(every, bound, demand_every):
+    """bound: the sphere -> particle map of cm.bind_particles (the drum's fast path) gives the same decay;
+    demand_every: the split engine, whose totals record the torque it applied within the demand."""
+    cm.take_object_rolling_stats()
+    mat, floor = _scene(static_friction=0.0, every=every, demand_every=demand_every)   # off-axis contacts: Coulomb friction would brake it too
     cid, members = O.bodies.appendClumped([utils.sphere((-R, 0, R * 0.999), R, material=mat),
                                            utils.sphere((R, 0, R * 0.999), R, material=mat)])
     if bound:
@@ -79,6 +83,8 @@ def test_clump_spin_uses_the_distance_from_the_clump_centre_and_stops_without_ch
     assert rate == pytest.approx(MU_R * lever * sum(fns) / _inertia_z(cid), rel=5e-3)
     O.run(4000, True)                                              # long enough to stop
     assert abs(O.bodies[cid].state.angVel[2]) < 1e-3
+    rec = cm.take_object_rolling_stats()
+    assert rec["calls"] > 0 and 0 < rec["applied_Nm"] <= rec["demanded_Nm"]
 
 
 def test_a_stale_particle_map_is_not_used():
@@ -94,32 +100,6 @@ def test_a_stale_particle_map_is_not_used():
     fns = [O.interactions[floor, m].phys.normalForce.norm() for m in members]
     rate = _spin_decay(cid, 3.0, 60)
     assert rate == pytest.approx(MU_R * math.hypot(R, R) * sum(fns) / _inertia_z(cid), rel=5e-3)
-
-
-@pytest.mark.parametrize("demand_every", [1, 10])
-def test_split_engine_sphere_spin_decays_at_mu_r_r_fn_over_i(demand_every):
-    """ObjectRolling (torques every step, Eq. 7's demand every K steps): the same closed form."""
-    mat, floor = _scene(demand_every=demand_every)
-    s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
-    O.run(3000, True)
-    fn = O.interactions[floor, s].phys.normalForce.norm()
-    rate = _spin_decay(s, 5.0, 100)
-    assert rate == pytest.approx(MU_R * R * fn / O.bodies[s].state.inertia[2], rel=2e-3)
-
-
-@pytest.mark.parametrize("demand_every", [1, 10])
-def test_split_engine_clump_lever_and_stop_without_chatter(demand_every):
-    mat, floor = _scene(static_friction=0.0, demand_every=demand_every)
-    cid, members = O.bodies.appendClumped([utils.sphere((-R, 0, R * 0.999), R, material=mat),
-                                           utils.sphere((R, 0, R * 0.999), R, material=mat)])
-    O.run(4000, True)
-    fns = [O.interactions[floor, m].phys.normalForce.norm() for m in members]
-    rate = _spin_decay(cid, 3.0, 60)
-    assert rate == pytest.approx(MU_R * math.hypot(R, R) * sum(fns) / _inertia_z(cid), rel=5e-3)
-    O.run(4000, True)
-    assert abs(O.bodies[cid].state.angVel[2]) < 1e-3
-    rec = cm.take_object_rolling_stats()
-    assert rec["calls"] > 0 and 0 < rec["applied_Nm"] <= rec["demanded_Nm"]
 
 
 def test_split_engine_at_k_1_applies_the_reference_engines_torque():

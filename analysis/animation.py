@@ -91,12 +91,13 @@ class _Canvas:
                               solid_capstyle="butt", zorder=4)[0] for i in range(8)]
         self.text = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left", fontsize=9,
                             family="monospace")
-        cax = self.fig.add_axes((0.70, 0.045, 0.27, 0.018))   # bottom right corner, outside the drum
+        cax = self.fig.add_axes((0.72, 0.055, 0.25, 0.018))   # bottom right corner, outside the drum
+        cax.set_zorder(5)                                      # above the drum's outline
         sm = plt.cm.ScalarMappable(cmap=self.cmap, norm=plt.Normalize(0.0, self.vmax))
         cb = self.fig.colorbar(sm, cax=cax, orientation="horizontal")
         cb.ax.tick_params(labelsize=7, length=2, pad=1)
         cb.ax.xaxis.set_label_position("top")
-        cb.set_label("clump speed [m/s]", fontsize=7, labelpad=2)
+        cb.set_label("speed [m/s]", fontsize=7, labelpad=2)
         self.discs = None
 
     def draw(self, frames: Frames, k: int, label: str) -> np.ndarray:

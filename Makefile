@@ -15,7 +15,7 @@ DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplo
 # ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
 TEST_PKGS := slurm-wlm munge
 
-.PHONY: setup setup-test test test-fast ccd ccd-dry ccd-status bench bench-scaling help
+.PHONY: setup setup-test test test-fast lint ccd ccd-dry ccd-status bench bench-scaling help
 help:
 	@echo "make ccd [PRESET=paper|smoke] [STUDY=dir]   run the CCD study and write its report"
 	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
@@ -24,6 +24,7 @@ help:
 	@echo "make confirm [SETS=1]                      simulate the set(s) calibrated on the preset's own surface"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
+	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/scaling.json)"
 
@@ -49,7 +50,11 @@ test: setup-test
 	$(PYTHON) -m pytest -q --durations=12 tests
 
 test-fast: setup
-	$(PYTHON) -m pytest -q tests/analysis
+	$(PYTHON) -m pytest -q -m analysis
+
+lint:
+	$(call install_missing,python3-flake8)
+	$(PYTHON) -m flake8 analysis yade_scripts tests bench
 
 # ---- the study ------------------------------------------------------------
 # make ccd [STUDY=...] [PRESET=paper|smoke] [JOBS=2] [THREADS=1] [RUNS=1,5,27]

@@ -113,7 +113,6 @@ def write_figures(outdir: str, report: dict[str, Any], ctx: dict[str, Any]) -> l
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
     from scipy import stats
     os.makedirs(outdir, exist_ok=True)
     sub = ctx["sub"]

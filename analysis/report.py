@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -502,7 +501,7 @@ def section_surface(c: Context) -> list[str]:
     d = c.m[np.isfinite(c.m["phi"]) & ~c.m["run"].isin(list(s.excluded))]
     if len(d) > 1:
         p13 = paper.eq13_predict(d)
-        fit_rows.append([f"Eq. 13 as printed, predicting the YADE angles", len(d), f"{paper.r2(d['phi'], p13):.3f}",
+        fit_rows.append(["Eq. 13 as printed, predicting the YADE angles", len(d), f"{paper.r2(d['phi'], p13):.3f}",
                          "-", "-", "-", f"{np.sqrt(np.mean((d['phi'] - p13) ** 2)):.2f}"])
     lines += md_table(["model", "n", "R2", "adj. R2", "pred. R2 (PRESS)", "lack of fit p", "RMSE [deg]"],
                       fit_rows, "lrrrrrr")
@@ -644,7 +643,7 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
              "finished): the full quadratic with the paper's elimination, then a search of its residuals for a "
              "cubic term, a threshold (regime change), drift with run order, an outlier run or an effect the design "
              "aliases with a model term, each by an added-variable t test calibrated by Monte Carlo to a "
-             f"family-wise error of 5 %; the winner is added only if the leave-one-out RMSE drops. Errors in deg, "
+             "family-wise error of 5 %; the winner is added only if the leave-one-out RMSE drops. Errors in deg, "
              "before -> after, on the same runs.", ""]
     t2 = c.table2[["run"] + c.study.factor_keys + ["phi"]].copy()
     rows = [_diag_row("paper's Table 2 (EDEM), all runs", run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED,
@@ -833,7 +832,7 @@ def section_provenance(c: Context) -> list[str]:
     if len(bad):
         lines += ["", "Missing or failed runs:", ""]
         lines += [f"- run {int(r.run)}: {r.status}: {r.reason or '-'}" for r in bad.itertuples()]
-    lines += ["", f"Collected table: [results.csv](results.csv). The paper-only comparison (Eq. 13 vs its own "
+    lines += ["", "Collected table: [results.csv](results.csv). The paper-only comparison (Eq. 13 vs its own "
               "Table 2) is in `report/paper/`.", ""]
     return lines
 

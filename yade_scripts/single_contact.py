@@ -175,11 +175,11 @@ def pull_off_ratio(p: dict, on_wall: bool = False, v: float = 1e-4, overlap: flo
     mat, wall = scene(p, "exact", **kw)
     r = kw.get("radius", RADIUS)
     if on_wall:
-        a = floor(wall)
+        floor(wall)
         b = O.bodies.append(utils.sphere((0, 0, r - overlap), r, material=mat, fixed=True))
         axis, r_star = 2, r
     else:
-        a = O.bodies.append(utils.sphere((0, 0, 0), r, material=mat, fixed=True))
+        O.bodies.append(utils.sphere((0, 0, 0), r, material=mat, fixed=True))
         b = O.bodies.append(utils.sphere((2 * r - overlap, 0, 0), r, material=mat, fixed=True))
         axis, r_star = 0, r / 2
     vel = [0.0, 0.0, 0.0]

@@ -88,7 +88,6 @@ FAKE_JOB = textwrap.dedent('''
 
 
 def test_runs_each_set_once_keeps_the_plan_and_reports_failures(study_dir, tmp_path, monkeypatch, capsys):
-    import analysis
     fake = tmp_path / "fake_job.py"
     fake.write_text(FAKE_JOB.format(root=str(confirm.ROOT)))
     monkeypatch.setattr(confirm, "LAUNCHER", fake)

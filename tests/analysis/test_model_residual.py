@@ -7,7 +7,6 @@ import math
 import sys
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from analysis import model_residual as mr

@@ -5,7 +5,6 @@ surface must be the paper module's refit of Table 2 (run 21 excluded), and the c
 must show zero difference; partial sets must give a partial report, never a crash.
 """
 import json
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

@@ -3,8 +3,6 @@
 Fake run folders carry the paper's own Table 2 values (EDEM) as if YADE had produced them, so the
 collected table must give back Table 2's phi, sd and (at the implied 52.56 deg) its sigma column.
 """
-import gzip
-import json
 import shutil
 import struct
 import zlib

@@ -1,5 +1,4 @@
 """YADE's own reader (yade.utils.readParamsFromTable) reads a table written by analysis.jobtable."""
-import os
 from pathlib import Path
 
 import pytest

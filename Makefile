@@ -13,7 +13,7 @@ export PYTHONPATH := $(CURDIR):$(YADE_PY)
 # Debian packages the project needs; installed only when missing.
 DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplotlib python3-pytest python3-scipy python3-pil iproute2
 # ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
-TEST_PKGS := slurm-wlm munge
+TEST_PKGS := slurm-wlm munge python3-vtk9 ffmpeg
 
 .PHONY: setup setup-test test test-fast lint ccd ccd-dry ccd-status bench bench-scaling help
 help:
@@ -25,6 +25,7 @@ help:
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
+	@echo "make vtk RUN=runs/<preset>/runNN           ParaView files of a run's frames (replayed, not simulated)"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/scaling.json)"
 
@@ -82,6 +83,15 @@ confirm: setup
 .PHONY: transfer
 transfer: setup
 	$(PYTHON) -m analysis confirm --surface table2 --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
+
+# make vtk RUN=studies/acerola_ccd/runs/paper_eq7/run24 [OUT=dir] [PHASE=measure|all] [EVERY=1]: ParaView files of
+# a finished run's frames (YADE's VTKRecorder, compressed XML, + .pvd collections) in OUT (default
+# vtk/<preset>/<run>/, not committed); nothing is simulated
+.PHONY: vtk
+vtk: setup
+	@test -n "$(RUN)" || { echo "make vtk: give RUN=<a finished run folder with frames.npz>" >&2; exit 2; }
+	$(PYTHON) yade_scripts/yade_job.py -x yade_scripts/replay_vtk.py $(RUN) \
+	  $(or $(OUT),vtk/$(notdir $(patsubst %/,%,$(dir $(RUN:%/=%))))/$(notdir $(RUN:%/=%))) $(or $(PHASE),measure) $(or $(EVERY),1)
 
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup

@@ -317,3 +317,43 @@ def test_inspect_reads_the_runs_frames_and_refuses_a_run_without(tiny_run, tmp_p
     proc = subprocess.run([sys.executable, "-m", "analysis", "inspect", "--run", str(bare), "--out", str(tmp_path / "o2")],
                           env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "frames" in proc.stderr, proc.stderr
+
+
+def test_replay_to_paraview_files_read_back_with_vtk(tiny_run, tmp_path):
+    """yade_scripts/replay_vtk.py: YADE's VTKRecorder files of the measuring frames, read back with Debian's
+    python3-vtk9: one sphere per member with the frame's centres (to float precision), clump ids, velocities;
+    the facets turned with the drum; .pvd collections whose times are the frames' times."""
+    vtk = pytest.importorskip("vtkmodules.vtkIOXML")
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    _, folder = tiny_run
+    out = tmp_path / "vtk"
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
+                           os.path.join(ROOT, "yade_scripts", "replay_vtk.py"), str(folder), str(out)],
+                          env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    f = fr.read_frames(str(folder))
+    meas = f.in_phase("measure")
+    import xml.etree.ElementTree as ET
+    sets = ET.parse(out / "run-spheres.pvd").getroot().findall(".//DataSet")
+    assert len(sets) == len(meas)
+    assert [float(d.get("timestep")) for d in sets] == pytest.approx(list(f.time[meas]), rel=1e-5)
+    k = len(meas) // 2
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(out / sets[k].get("file")))
+    reader.Update()
+    grid = reader.GetOutput()
+    pts = vtk_to_numpy(grid.GetPoints().GetData())
+    want, radii = fr.frame_spheres(f, int(meas[k]))
+    assert pts.shape == want.shape and np.abs(pts - want).max() < 1e-6
+    pd = grid.GetPointData()
+    assert vtk_to_numpy(pd.GetArray("radii")) == pytest.approx(radii, rel=1e-6)
+    ids = vtk_to_numpy(pd.GetArray("clumpId"))
+    assert len(set(ids.tolist())) == f.pos.shape[1]
+    v = vtk_to_numpy(pd.GetArray("linVelVec"))
+    assert np.abs(v.mean(axis=0) - f.vel[meas[k]].mean(axis=0)).max() < 0.05     # members move with their clumps
+    facets = vtk.vtkXMLUnstructuredGridReader()
+    facets.SetFileName(str(out / ET.parse(out / "run-facets.pvd").getroot().findall(".//DataSet")[k].get("file")))
+    facets.Update()
+    fp = vtk_to_numpy(facets.GetOutput().GetPoints().GetData())
+    assert np.hypot(fp[:, 0], fp[:, 2]).max() == pytest.approx(0.025, rel=1e-6)     # the drum's rim

@@ -26,7 +26,3 @@ def rounding_tolerance(phi_exp: float) -> float:
     """Largest |sigma| difference explained by Table 2's printed rounding of phi and sigma [%]."""
     return 100.0 * PHI_PRINT_HALF_UNIT / phi_exp + SIGMA_PRINT_HALF_UNIT
 
-
-def abs_error_deg(phi: Any, phi_exp: float) -> np.ndarray:
-    """|phi - phi_exp| in degrees."""
-    return np.abs(np.asarray(phi, float) - phi_exp)

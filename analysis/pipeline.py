@@ -443,11 +443,7 @@ def _last_log_line(runs_dir: str, run: int) -> str:
 
 
 def _collect_and_report(study_dir: str, preset: str, out) -> None:
-    try:
-        from analysis import report, results
-    except ImportError:
-        print("[ccd] (report modules not installed yet: skipping results and report)", file=out)
-        return
+    from analysis import report, results
     df = results.collect(study_dir, preset)
     path = os.path.join(study_dir, "results", preset, "results.csv")
     os.makedirs(os.path.dirname(path), exist_ok=True)

@@ -317,6 +317,20 @@ class FlowAnalysis:
     n_frames: int
 
 
+def flow_summary(frames: Frames, drum_radius: float, drum_length: float) -> dict:
+    """The measuring phase's flow as a run summary records it: flowing-layer depth at mid-chord [m] and
+    [particle diameters] with its status, surface velocity [m/s], wall-layer rotation over the drum's.
+    NaN values are None (JSON)."""
+    fa = analyse_flow(frames, drum_radius, drum_length=drum_length)
+
+    def num(v):
+        return None if v is None or not math.isfinite(v) else float(v)
+    return {"flowing_layer_depth_m": num(fa.layer.depth_m), "flowing_layer_depth_dp": num(fa.layer.depth_dp),
+            "flowing_layer_status": fa.layer.status, "surface_velocity_m_s": num(fa.surface_velocity_m_s),
+            "wall_rotation_ratio": num(fa.wall_rotation_ratio), "n_frames": int(fa.n_frames),
+            "method": "analysis.flow_field: time-averaged clump velocities of the measuring phase, 5 mm cells"}
+
+
 def analyse_flow(frames: Frames, drum_radius: float, surface: SurfaceLine | None = None,
                  phase: str | None = "measure", cell: float = CELL, omega: float | None = None,
                  drum_length: float = 0.1, clump_volume: float = CLUMP_VOLUME,

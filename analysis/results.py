@@ -101,6 +101,10 @@ def flow_columns(folder: str, summary: dict) -> dict:
     """The two flow observables of a finished run's measuring phase, from its frames (NaN without frames,
     for a failed run, or when the flow cannot be read); depth in particle diameters, velocity in m/s."""
     out = dict.fromkeys(FLOW_COLUMNS, math.nan)
+    if isinstance(summary.get("flow"), dict):          # recorded by the run itself (runs since 2026-12-16 17:00)
+        out["flow_layer_depth_dp"] = _num(summary["flow"].get("flowing_layer_depth_dp"))
+        out["surface_velocity"] = _num(summary["flow"].get("surface_velocity_m_s"))
+        return out
     if summary.get("status") == "failed" or not os.path.exists(os.path.join(folder, FRAMES_FILE)):
         return out
     pr = summary.get("preset_settings") or {}

@@ -22,6 +22,7 @@ from analysis import run_files
 from analysis.clump_shape import mean_surface_lever
 from analysis.contact_params import rayleigh_time
 from analysis.errors import InputError
+from analysis.flow_field import flow_summary
 from analysis.packing import place_particles
 from analysis.run_preset import load_template, preset_settings, run_folder, validate_params
 from analysis.steady_state import is_steady, standard_error
@@ -483,6 +484,11 @@ class DrumRun:
         packed = frames_mod.pack_frames(self.work, offsets, radii)
         summary["frames"] = {"file": frames_mod.FRAMES_FILE, "n_frames": len(self.rows),
                              "bytes": os.path.getsize(packed)} if packed else None
+        if packed and self.failure is None and meas:
+            try:                     # a bed whose flow cannot be read is a result, not a crash of the run
+                summary["flow"] = flow_summary(frames_mod.read_frames(packed), self.drum_r, self.drum_l)
+            except (InputError, ValueError) as exc:
+                summary["flow"] = {"error": str(exc)}
         summary["files"] = run_files.file_digests(self.work)
         run_files.write_summary(self.work, summary)
         run_files.publish(self.work, self.out_dir)

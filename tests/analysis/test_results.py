@@ -200,3 +200,15 @@ def test_collect_carries_the_flow_of_runs_with_frames(tmp_path):
     v_s = [u + (omega * (h0 - layer) - u) * xi / layer for xi in (7.83e-3, 3.915e-3)]
     assert v_s[0] < df.loc[27, "surface_velocity"] < v_s[1]
     assert math.isnan(df.loc[28, "flow_layer_depth_dp"]) and math.isnan(df.loc[28, "surface_velocity"])
+
+
+def test_collect_takes_the_flow_a_run_recorded_in_its_summary(tmp_path):
+    """A run's own summary['flow'] (runs that record it) is what results.csv carries; no frames are read."""
+    import json
+    study = make_study(tmp_path)
+    folder = write_fake_run(study, 27, 54.0, 2.0)
+    s = json.loads((folder / "summary.json").read_text())
+    s["flow"] = {"flowing_layer_depth_dp": 3.25, "surface_velocity_m_s": 0.41, "wall_rotation_ratio": 0.9}
+    run_files.write_summary(str(folder), s)
+    row = collect(study, PRESET).set_index("run").loc[27]
+    assert (row["flow_layer_depth_dp"], row["surface_velocity"]) == (3.25, 0.41)

@@ -109,6 +109,9 @@ def test_frames_rebuild_the_snapshot_and_follow_the_samples(tiny_run):
     _, folder = tiny_run
     s = run_files.read_summary(str(folder))
     assert "frames.npz" in s["files"] and s["frames"]["n_frames"] > 0
+    # the run records its measuring phase's flow (analysis.flow_field) in its summary
+    assert s["flow"]["n_frames"] == s["angle"]["n_samples"] and 0 < s["flow"]["wall_rotation_ratio"] < 1.5
+    assert s["flow"]["flowing_layer_status"] in ("layer", "none", "no_sign_change", "empty")
     f = fr.read_frames(str(folder))
     rows = list(csv.DictReader(open(folder / "timeseries.csv")))
     assert [int(r["iter"]) for r in rows] == list(f.iter)

@@ -764,10 +764,39 @@ def section_figures(c: Context) -> list[str]:
     return lines
 
 
+ESTIMATORS = ("free_surface", "end_wall", "projected_image", "time_averaged")
+
+
+def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path) -> Path:
+    """The four angle estimators of each run (points, bars = SE) beside EDEM's angle of the same design
+    line (black bar); ``per_run``: (run, inspect.json's 'estimators', EDEM phi or NaN)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(per_run) + 2.5), 3.6))
+    colours = {"free_surface": "tab:blue", "end_wall": "tab:red", "projected_image": "tab:green",
+               "time_averaged": "tab:purple"}
+    for i, (run, est, edem) in enumerate(per_run):
+        for j, name in enumerate(ESTIMATORS):
+            e = est.get(name, {})
+            if e.get("mean_deg") is None:
+                continue
+            ax.errorbar(i + (j - 1.5) * 0.14, e["mean_deg"], yerr=e.get("se_deg") or 0.0, fmt="o", ms=4,
+                        color=colours[name], capsize=2, label=name if i == 0 else None)
+        if math.isfinite(edem):
+            ax.plot([i - 0.32, i + 0.32], [edem, edem], color="black", lw=1.6, label="EDEM (Table 2)" if i == 0 else None)
+    ax.set_xticks(range(len(per_run)), [str(r) for r, _, _ in per_run])
+    ax.set_xlabel("run")
+    ax.set_ylabel("dynamic angle of repose [deg]")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, ncol=5, loc="upper center", bbox_to_anchor=(0.5, 1.17), frameon=False)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
     """Runs that carry frames: their animation, flow figure and angle estimators (analysis.run_inspection,
     made here when missing or older than the run's frames, if ``with_figures``), one table row each."""
-    rows = []
+    rows, per_run = [], []
+    edem = dict(zip(c.table2["run"].astype(int), c.table2["phi"].astype(float)))
     for r in c.df.itertuples():
         run_dir = str(c.study.directory / r.folder)
         if r.status in ("missing", "failed") or not os.path.exists(os.path.join(run_dir, "frames.npz")):
@@ -782,6 +811,7 @@ def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
         with open(js, encoding="utf-8") as f:
             res = json.load(f)
         e, fl = res["estimators"], res["flow"]
+        per_run.append((int(r.run), e, edem.get(int(r.run), math.nan)))
 
         def deg(name):
             v = e.get(name, {}).get("mean_deg")
@@ -803,6 +833,12 @@ def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
              "animation. Remake one with `python3 -m analysis inspect --run runs/<preset>/runNN`.", ""]
     lines += md_table(["run", "free_surface", "end_wall", "projected_image", "time_averaged", "layer [d_p]",
                        "surface v", "wall", "figures"], rows, "rrrrrrrrl")
+    if with_figures:
+        estimators_figure(per_run, c.out / "estimators.png")
+    if (c.out / "estimators.png").exists():
+        lines += ["", "![angle estimators per run](estimators.png)", "",
+                  "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
+                  "time-averaged interface is one value) and EDEM's angle of the same design line (black)."]
     return lines + [""]
 
 

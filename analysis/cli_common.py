@@ -1,8 +1,6 @@
 """Small helpers shared by the CLI verb modules (argument parsing of run lists)."""
 from __future__ import annotations
 
-import math
-from typing import Any
 
 import pandas as pd
 
@@ -39,16 +37,3 @@ def parse_terms(text: str | None) -> list[str] | None:
     if not text:
         return None
     return [t for t in text.replace(" ", "").split(",") if t]
-
-
-def json_safe(obj: Any) -> Any:
-    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python, dict keys -> str."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-from typing import Any
 
-from analysis.cli_common import json_safe, parse_runs
+from analysis.cli_common import parse_runs
+from analysis.figures import diagnosis_residuals_figure
+from analysis.run_files import json_safe
 from analysis.errors import InputError
 
 
@@ -61,7 +61,7 @@ def run_diagnose(args: argparse.Namespace) -> int:
                                 args.seed, where=args.data)
     report["data"] = args.data
     if args.figures:
-        report["figures"] = write_figures(args.figures, report, ctx)
+        report["figures"] = diagnosis_residuals_figure(args.figures, report, ctx)
     os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
     with open(args.json, "w") as fh:
         json.dump(json_safe(report), fh, indent=1)
@@ -106,53 +106,3 @@ def run_generate(args: argparse.Namespace) -> int:
           + (f" level {inj.level:g}" if inj.level is not None else "") + (f" run {inj.run}" if inj.run else "")
           + f", noise {args.noise:g}; wrote {args.out}")
     return 0
-
-
-def write_figures(outdir: str, report: dict[str, Any], ctx: dict[str, Any]) -> list[str]:
-    """Residuals [response units] before/after vs each factor and run order, and normal QQ; PNG paths."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from scipy import stats
-    os.makedirs(outdir, exist_ok=True)
-    sub = ctx["sub"]
-    before = ctx["base_fit"].residuals()
-    after = ctx["aug_fit"].residuals() if ctx["aug_fit"] is not None else None
-    e = report["effect"]
-    label = e["kind"] + (f" {','.join(e['factors'])}" if e.get("factors") else "") \
-        + (f" run {e['runs'][0]}" if e.get("runs") else "")
-    cols = list(report["factors"]) + ["order"]
-    ncol = min(4, len(cols) + 1)
-    nrow = int(math.ceil((len(cols) + 1) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 2.9 * nrow), squeeze=False)
-    flat = axes.ravel()
-    for ax, c in zip(flat, cols):
-        x = sub[c].to_numpy(float)
-        ax.axhline(0, color="0.6", lw=0.8)
-        ax.plot(x, before, "o", mfc="none", mec="0.35", ms=6, label="quadratic")
-        if after is not None:
-            ax.plot(x, after, ".", color="C3", ms=7, label=f"+ {label}")
-        ax.set_xlabel(c + (" (coded)" if c != "order" else " (run order)"))
-        ax.set_ylabel(f"residual {report['response']}")
-    ax = flat[len(cols)]
-    for r, sty, name in ((before, dict(marker="o", mfc="none", mec="0.35", ls=""), "quadratic"),
-                         (after, dict(marker=".", color="C3", ls=""), f"+ {label}")):
-        if r is None:
-            continue
-        osm, osr = stats.probplot(r, dist="norm", fit=False)
-        ax.plot(osm, osr, ms=6, label=name, **sty)
-    ax.set_xlabel("normal quantile")
-    ax.set_ylabel("ordered residual")
-    ax.set_title("normal QQ", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
-    for ax in flat[len(cols) + 1:]:
-        ax.axis("off")
-    b, a = report["baseline"], report["augmented"]
-    fig.suptitle(f"{os.path.basename(str(report.get('data', '')))}: effect {label}; loo_rmse "
-                 f"{b['loo_rmse']:.3g} -> {a['loo_rmse']:.3g}, max |res| {b['max_abs']:.3g} -> {a['max_abs']:.3g}",
-                 fontsize=9)
-    fig.tight_layout()
-    path = os.path.join(outdir, "residuals_before_after.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]

@@ -8,7 +8,7 @@ import os
 import time
 
 from analysis import model_residual as mr
-from analysis.cli_common import json_safe
+from analysis.run_files import json_safe
 from analysis.run_files import write_text_atomic
 from analysis.study import load_study
 

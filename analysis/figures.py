@@ -5,8 +5,11 @@ written. Coded factor units on the axes; the response in degrees.
 """
 from __future__ import annotations
 
+import math
+import os
+
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import matplotlib
 
@@ -158,3 +161,49 @@ def _save(fig, path: str | Path) -> Path:
     fig.savefig(p, dpi=DPI)
     plt.close(fig)
     return p
+
+
+def diagnosis_residuals_figure(outdir: str, report: dict[str, Any], ctx: dict[str, Any]) -> list[str]:
+    """Residuals [response units] before/after vs each factor and run order, and normal QQ; PNG paths."""
+    os.makedirs(outdir, exist_ok=True)
+    sub = ctx["sub"]
+    before = ctx["base_fit"].residuals()
+    after = ctx["aug_fit"].residuals() if ctx["aug_fit"] is not None else None
+    e = report["effect"]
+    label = e["kind"] + (f" {','.join(e['factors'])}" if e.get("factors") else "") \
+        + (f" run {e['runs'][0]}" if e.get("runs") else "")
+    cols = list(report["factors"]) + ["order"]
+    ncol = min(4, len(cols) + 1)
+    nrow = int(math.ceil((len(cols) + 1) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol, 2.9 * nrow), squeeze=False)
+    flat = axes.ravel()
+    for ax, c in zip(flat, cols):
+        x = sub[c].to_numpy(float)
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.plot(x, before, "o", mfc="none", mec="0.35", ms=6, label="quadratic")
+        if after is not None:
+            ax.plot(x, after, ".", color="C3", ms=7, label=f"+ {label}")
+        ax.set_xlabel(c + (" (coded)" if c != "order" else " (run order)"))
+        ax.set_ylabel(f"residual {report['response']}")
+    ax = flat[len(cols)]
+    for r, sty, name in ((before, dict(marker="o", mfc="none", mec="0.35", ls=""), "quadratic"),
+                         (after, dict(marker=".", color="C3", ls=""), f"+ {label}")):
+        if r is None:
+            continue
+        osm, osr = stats.probplot(r, dist="norm", fit=False)
+        ax.plot(osm, osr, ms=6, label=name, **sty)
+    ax.set_xlabel("normal quantile")
+    ax.set_ylabel("ordered residual")
+    ax.set_title("normal QQ", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    for ax in flat[len(cols) + 1:]:
+        ax.axis("off")
+    b, a = report["baseline"], report["augmented"]
+    fig.suptitle(f"{os.path.basename(str(report.get('data', '')))}: effect {label}; loo_rmse "
+                 f"{b['loo_rmse']:.3g} -> {a['loo_rmse']:.3g}, max |res| {b['max_abs']:.3g} -> {a['max_abs']:.3g}",
+                 fontsize=9)
+    fig.tight_layout()
+    path = os.path.join(outdir, "residuals_before_after.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]

@@ -20,6 +20,7 @@ import pandas as pd
 
 from analysis import paper, results, run_files
 from analysis.errors import InputError
+from analysis.figures import diagnosis_residuals_figure
 from analysis.run_inspection import default_out, inspect_run, is_current
 from analysis.response_surface import Fit, fit_quadratic, fit_terms, matrix_form, quadratic_terms, read_runs_csv, select_runs
 from analysis.study import Study, load_study
@@ -632,8 +633,6 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
 
     Writes ``diagnosis.json`` (and ``residuals_before_after.png``) into the report folder when
     enough runs exist for the full quadratic to be fitted and tested."""
-    from analysis.cli_diagnose import write_figures
-    from analysis.cli_common import json_safe
     from analysis.diagnosis import min_runs, run_diagnosis
     import json
     k = len(c.study.factor_keys)
@@ -668,9 +667,9 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
         rep["data"] = f"results.csv (preset {c.preset}, {len(d)} runs: {run_ranges(list(d['run']))})"
         rows.insert(len(reps), _diag_row(label, rep))
         reps[stem] = rep
-        run_files.write_text_atomic(str(c.out / f"{stem}.json"), json.dumps(json_safe(rep), indent=1) + "\n")
+        run_files.write_text_atomic(str(c.out / f"{stem}.json"), json.dumps(run_files.json_safe(rep), indent=1) + "\n")
         if stem == "diagnosis" and with_figures:
-            c.figures["diagnosis"] = os.path.basename(write_figures(str(c.out), rep, ctx)[0])
+            c.figures["diagnosis"] = os.path.basename(diagnosis_residuals_figure(str(c.out), rep, ctx)[0])
     stale = [f"{stem}.json" for stem in ("diagnosis", "diagnosis_all_runs") if stem not in reps]
     for name in stale + (["residuals_before_after.png"] if "diagnosis" not in reps else []):
         (c.out / name).unlink(missing_ok=True)              # from an earlier report of another run set

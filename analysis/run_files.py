@@ -13,8 +13,10 @@ import csv
 import gzip
 import hashlib
 import json
+import math
 import os
 import shutil
+from typing import Any
 
 import numpy as np
 
@@ -131,3 +133,16 @@ def read_snapshot(path: str) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of write_snapshot: (points (n,3), radii (n,))."""
     a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return a[:, :3], a[:, 3]
+
+
+def json_safe(obj: Any) -> Any:
+    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python, dict keys -> str."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -26,9 +26,6 @@ from analysis.response_surface import Fit, fit_quadratic, fit_terms, matrix_form
 from analysis.study import Study, load_study
 from analysis.intervals import contiguous_ranges
 
-PAPER_BEST_RUNS = (16, 20, 25)        # paper sec. 4: best agreement, error < 1 %
-PAPER_DOMINANT = ("x3", "x4")         # paper sec. 4/5: static and rolling friction dominate
-PAPER_RUN21_REMOVED = 21
 ALPHA = 0.1                           # paper: terms with p > 0.1 neglected
 PHASE_COLORS = {"settle": "0.85", "spinup": "#fde0b0", "measure": "#cfeccf"}
 
@@ -110,7 +107,7 @@ PAPER_REMOVED_WHY = ("inconsistent here, and the paper removed its run 21 from t
                      "('strongly numeric inconsistent')")
 
 
-def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = (PAPER_RUN21_REMOVED,)) -> dict[int, str]:
+def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = ()) -> dict[int, str]:
     """Runs the paper left out of its fit that are flagged inconsistent here too (same treatment).
 
     A run the paper removed but that is consistent here stays in the fit."""
@@ -119,11 +116,11 @@ def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = (PAPER_RU
 
 
 def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
-                paper_removed: tuple[int, ...] = (PAPER_RUN21_REMOVED,)) -> SurfaceResult:
+                paper_removed: tuple[int, ...] = ()) -> SurfaceResult:
     """Backward-eliminated quadratic on the non-failed runs with an angle (paper procedure).
 
     Inconsistent runs stay in, as the paper kept its * runs, except a run the paper removed from
-    its statistics (``paper_removed``: run 21) when it is inconsistent here too."""
+    its statistics (``paper_removed``: the study's [paper] removed_runs, run 21) when it is inconsistent here too."""
     base = results.fit_exclusions(df)
     excl = {**base, **paper_removed_exclusions(df, paper_removed)}     # disjoint: those have an angle
     n_coef = 1 + len(quadratic_terms(factors))
@@ -367,7 +364,7 @@ def section_answers(c: Context) -> list[str]:
         rank = factor_ranking(s.fit)
         top = [f for f, v, _ in rank[:2]]
         dom = f"{top[0]} ({c.study.factor(top[0]).name}) and {top[1]} ({c.study.factor(top[1]).name})"
-        agree = "agrees" if set(top) == set(PAPER_DOMINANT) else "does **not** agree"
+        agree = "agrees" if set(top) == set(c.study.paper["dominant_factors"]) else "does **not** agree"
         dom += f": {agree} with the paper"
     else:
         dom = "not answered yet (no response surface, see below)"
@@ -523,8 +520,9 @@ def section_ranking(c: Context) -> list[str]:
                       [[i + 1, f_, c.study.factor(f_).name, f"{v:.2f}", f"`{k}`"] for i, (f_, v, k) in enumerate(rank)])
     lines += ["", "Terms of the reduced model by |t|: " + ", ".join(f"`{k}` ({v:+.2f})" for k, v in t) + ".", ""]
     top = {r[0] for r in rank[:2]}
-    verdict = ("agrees with" if top == set(PAPER_DOMINANT) else
-               "partly agrees with" if top & set(PAPER_DOMINANT) else "does not agree with")
+    dominant = set(c.study.paper["dominant_factors"])
+    verdict = ("agrees with" if top == dominant else
+               "partly agrees with" if top & dominant else "does not agree with")
     lines += [f"The two dominant factors here are {' and '.join(sorted(top))}: this {verdict} the paper's conclusion "
               "that static friction (x3) and rolling friction (x4) are the parameters that most influence the "
               "angle.", ""]
@@ -536,7 +534,7 @@ def section_calibration(c: Context, n_starts: int) -> tuple[list[str], object]:
     lines = [f"## Calibrated parameter sets (surface = {c.target:g} deg)", ""]
     if c.surface.fit is None:
         return lines + ["Not available: no response surface was fitted.", ""], None
-    cal = calibrate(c.surface.fit, c.target, "alpha", n_starts, c.study.seed, check_runs=PAPER_BEST_RUNS,
+    cal = calibrate(c.surface.fit, c.target, "alpha", n_starts, c.study.seed, check_runs=tuple(c.study.paper["best_runs"]),
                     study=c.study)
     if not cal.reachable:
         return lines + [f"No parameter set inside |x_i| <= {cal.bound:.3f} is predicted to give {c.target:g} deg.",
@@ -647,7 +645,7 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
     t2 = c.table2[["run"] + c.study.factor_keys + ["phi"]].copy()
     rows = [_diag_row("paper's Table 2 (EDEM), all runs", run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED,
                                                                          where="table2.csv")[0]),
-            _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", (PAPER_RUN21_REMOVED,), 0.05,
+            _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", tuple(c.study.paper["removed_runs"]), 0.05,
                                                                         DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
     fitted = diagnosis_frame(c.df, c.study.factor_keys, list(c.surface.excluded))
     everything = diagnosis_frame(c.df, c.study.factor_keys)
@@ -880,7 +878,8 @@ def build_context(study_dir: str | Path, preset: str, out_dir: str | Path | None
     table2 = load_table2(study)
     out = Path(out_dir) if out_dir else study.directory / "report" / preset
     return Context(study, preset, df, merge_edem(df, table2), table2, target,
-                   fit_surface(df, study.factor_keys), paper.compare(table2), out)
+                   fit_surface(df, study.factor_keys, paper_removed=tuple(study.paper["removed_runs"])),
+                   paper.compare(table2), out)
 
 
 def write_report(study_dir: str | Path, preset: str, out_dir: str | Path | None = None,

@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -113,6 +113,8 @@ class Study:
     assumptions: dict[str, dict[str, Any]]
     seed: int
     presets: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # [paper]: what the source paper says of its own analysis (removed_runs, best_runs, dominant_factors)
+    paper: dict[str, Any] = field(default_factory=lambda: dict(PAPER_DEFAULTS))
 
     @property
     def directory(self) -> Path:
@@ -187,6 +189,28 @@ def _factor(src: str, key: str, tab: Any, coded_levels: tuple[float, ...]) -> Fa
             raise InputError(f"{where}: level {v!r} at coded {c} is not on the line through the -1/0/+1 levels "
                              f"(it codes to {f.to_coded(v):.4f})")
     return f
+
+
+PAPER_DEFAULTS: dict[str, list] = {"removed_runs": [], "best_runs": [], "dominant_factors": []}
+
+
+def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, list]:
+    """[paper]: removed_runs and best_runs (lists of run ids >= 1), dominant_factors (factor keys)."""
+    if not isinstance(table, dict):
+        raise InputError(f"{src}: [paper] must be a table")
+    unknown = [k for k in table if k not in PAPER_DEFAULTS]
+    if unknown:
+        raise InputError(f"{src}: [paper] unknown key '{unknown[0]}' (allowed: {', '.join(PAPER_DEFAULTS)})")
+    out = {k: table.get(k, list(v)) for k, v in PAPER_DEFAULTS.items()}
+    for k in ("removed_runs", "best_runs"):
+        v = out[k]
+        if not isinstance(v, list) or any(isinstance(r, bool) or not isinstance(r, int) or r < 1 for r in v):
+            raise InputError(f"{src}: [paper] {k} = {table.get(k)!r} must be a list of run ids (integers >= 1)")
+    v = out["dominant_factors"]
+    if not isinstance(v, list) or any(f not in factor_keys for f in v):
+        raise InputError(f"{src}: [paper] dominant_factors = {table.get('dominant_factors')!r} must be a list of "
+                         f"factor keys ({', '.join(factor_keys)})")
+    return out
 
 
 def load_study(path: str | Path) -> Study:
@@ -271,7 +295,8 @@ def load_study(path: str | Path) -> Study:
     if not isinstance(presets, dict) or any(not isinstance(v, dict) for v in presets.values()):
         raise InputError(f"{src}: [presets]: each preset must be a table [presets.NAME]")
     study = sec["study"]
+    paper = _paper_section(src, data.get("paper", {}), [f.key for f in factors])
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
-                 presets={k: dict(v) for k, v in presets.items()})
+                 presets={k: dict(v) for k, v in presets.items()}, paper=paper)

@@ -29,7 +29,7 @@ def full_study(tmp_path_factory):
 
 def test_fit_on_collected_table2_is_the_papers_refit(full_study):
     df = collect(full_study, PRESET)
-    s = fit_surface(df, FACTORS)
+    s = fit_surface(df, FACTORS, paper_removed=(21,))
     ref = paper.compare(T2).refit                    # the paper's procedure on its own table, run 21 removed
     assert s.fit is not None and list(s.excluded) == [21] and "failed" in s.excluded[21]
     assert s.fit.n == 27 and set(s.fit.terms) == set(ref.terms)
@@ -207,7 +207,7 @@ def run21_inconsistent(tmp_path_factory):
 def test_run21_inconsistent_is_left_out_as_the_paper_did_and_the_kept_fit_is_shown(run21_inconsistent):
     df = collect(run21_inconsistent, PRESET)
     assert df.loc[df.run == 21, "status"].iloc[0] == "inconsistent"
-    s = fit_surface(df, FACTORS)
+    s = fit_surface(df, FACTORS, paper_removed=(21,))
     ref = paper.compare(T2).refit                              # the paper's procedure without run 21
     assert list(s.excluded) == [21] and "removed its run 21" in s.excluded[21]
     assert s.fit.n == 27 and set(s.fit.terms) == set(ref.terms)
@@ -218,7 +218,7 @@ def test_run21_inconsistent_is_left_out_as_the_paper_did_and_the_kept_fit_is_sho
     # a run 21 that is consistent here stays in the fit
     ok = df.copy()
     ok.loc[ok.run == 21, "status"] = "ok"
-    assert fit_surface(ok, FACTORS).excluded == {} and fit_surface(ok, FACTORS).kept is None
+    assert fit_surface(ok, FACTORS, paper_removed=(21,)).excluded == {} and fit_surface(ok, FACTORS, paper_removed=(21,)).kept is None
 
 
 def test_run21_inconsistent_report_diagnoses_fitted_and_all_runs(run21_inconsistent):

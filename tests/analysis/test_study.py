@@ -73,6 +73,10 @@ def write(tmp_path, text):
     ('diameter = 0.1 ', 'diameter = 0.1\nlength = 0.1 ', "unknown key 'length'"),
     ('real_density = 1344.85', 'density = 1344.85', "missing key 'real_density'"),
     ('[seed]\nvalue = 20260613', '[sead]\nvalue = 20260613', "missing key 'seed'"),
+    ('removed_runs = [21]', 'removed_runs = ["21"]', "removed_runs = ['21'] must be a list of run ids"),
+    ('best_runs = [16, 20, 25]', 'best_runs = [16, 0]', "best_runs = [16, 0] must be a list of run ids"),
+    ('dominant_factors = ["x3", "x4"]', 'dominant_factors = ["x3", "x9"]', "dominant_factors = ['x3', 'x9']"),
+    ('removed_runs = [21]', 'removed_run = [21]', "[paper] unknown key 'removed_run'"),
 ])
 def test_validation_errors(tmp_path, old, new, msg):
     assert old in TOML, old
@@ -94,3 +98,12 @@ def test_presets_exposed(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(InputError, match="no such study"):
         load_study(tmp_path)
+
+
+def test_paper_section_is_study_data(tmp_path):
+    """The paper's own statements about its analysis come from [paper]; a study without it claims none."""
+    s = load_study(STUDY)
+    assert s.paper == {"removed_runs": [21], "best_runs": [16, 20, 25], "dominant_factors": ["x3", "x4"]}
+    start, end = TOML.index("[paper]"), TOML.index("# ---- Named assumptions")
+    bare = load_study(write(tmp_path, TOML[:start] + TOML[end:]))
+    assert bare.paper == {"removed_runs": [], "best_runs": [], "dominant_factors": []}

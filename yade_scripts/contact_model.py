@@ -204,12 +204,7 @@ def apply_object_rolling_torques(mu_r: float, dt: float, every: int = 1) -> int:
         demanded += demand
         applied += tau
         capped += int(tau < demand)
-    st = OBJECT_ROLLING_STATS
-    st["calls"] += 1
-    st["particles"] += len(acc)
-    st["capped"] += capped
-    st["demanded_Nm"] += demanded
-    st["applied_Nm"] += applied
+    _record_update(len(acc), capped, demanded, applied)
     return n
 
 
@@ -230,15 +225,28 @@ _PERMANENT_TORQUES: set = set()     # bodies holding a permanent torque from app
 _PARTICLE_OF: dict = {}             # bind_particles(): {"n_bodies": len(O.bodies), "of": {sphere id: particle id}}
 
 
+def _sphere_to_particle() -> dict[int, int]:
+    """{sphere body id: its particle's id (the clump's, or the sphere's own)} of the current scene."""
+    return {b.id: (b.clumpId if b.isClumpMember else b.id) for b in O.bodies
+            if b is not None and isinstance(b.shape, Sphere)}
+
+
+def _record_update(particles: int, capped: int, demanded: float, applied: float) -> None:
+    """Add one engine call to OBJECT_ROLLING_STATS (particles updated, held at the cap, torque sums [N m])."""
+    st = OBJECT_ROLLING_STATS
+    st["calls"] += 1
+    st["particles"] += particles
+    st["capped"] += capped
+    st["demanded_Nm"] += demanded
+    st["applied_Nm"] += applied
+
+
 def bind_particles() -> int:
     """Record which particle (clump, or the sphere itself) each sphere body belongs to, for
     apply_object_rolling_torques (3x faster in a 627-clump drum than body lookups per contact). That function
     binds again whenever len(O.bodies) differs from the bound count; call this yourself only after replacing
     the scene by one with the same number of bodies (O.load of another scene). Returns the spheres bound."""
-    of = {}
-    for b in O.bodies:
-        if b is not None and isinstance(b.shape, Sphere):
-            of[b.id] = b.clumpId if b.isClumpMember else b.id
+    of = _sphere_to_particle()
     _PARTICLE_OF.clear()
     _PARTICLE_OF.update(n_bodies=len(O.bodies), of=of)
     _OBJECT_ROLLING.clear()             # ObjectRolling engines bind themselves again on their next call
@@ -265,12 +273,8 @@ class ObjectRolling:
         self.items: list = []          # (particle id, its State, I_min [kg m^2], demand [N m]) per particle
 
     def _bind(self) -> None:
-        of = {}
-        for b in O.bodies:
-            if b is not None and isinstance(b.shape, Sphere):
-                of[b.id] = b.clumpId if b.isClumpMember else b.id
-        self.of = of
-        self.particles = sorted(set(of.values()))
+        self.of = _sphere_to_particle()
+        self.particles = sorted(set(self.of.values()))
         self.states = {p: O.bodies[p].state for p in self.particles}
         self.imin = {p: min(st.inertia) for p, st in self.states.items()}    # clumps' inertia does not change
         self.n_bodies = len(O.bodies)
@@ -335,12 +339,7 @@ class ObjectRolling:
                 n += 1
             else:
                 capped += 1
-        tot = OBJECT_ROLLING_STATS
-        tot["calls"] += 1
-        tot["particles"] += len(self.items)
-        tot["capped"] += capped
-        tot["demanded_Nm"] += demanded
-        tot["applied_Nm"] += applied
+        _record_update(len(self.items), capped, demanded, applied)
         return n
 
 

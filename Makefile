@@ -7,7 +7,8 @@ STUDY   ?= studies/acerola_ccd
 PRESET  ?= paper
 JOBS    ?= 2
 THREADS ?= 1
-YADE_PY := /usr/lib/x86_64-linux-gnu/yade-double/py
+# the one definition is analysis/paths.py
+YADE_PY := $(shell sed -n 's/^YADE_PY = "\(.*\)"$$/\1/p' analysis/paths.py)
 export PYTHONPATH := $(CURDIR):$(YADE_PY)
 
 # Debian packages the project needs; installed only when missing.

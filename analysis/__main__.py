@@ -1,6 +1,6 @@
-"""``python3 -m analysis <verb>``: see analysis/cli.py."""
+"""``python3 -m analysis <verb>``: see analysis/cli/main.py."""
 import sys
 
-from analysis.cli import main
+from analysis.cli.main import main
 
 sys.exit(main())

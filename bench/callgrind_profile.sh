@@ -13,9 +13,10 @@ case "$variant" in
   no_facet_mask) pre="O.engines[1].avoidSelfInteractionMask = 0; "; out=bench/callgrind_profile_no_facet_mask.json ;;
   *) echo "callgrind_profile: variant '$variant' (allowed: current, no_facet_mask)" >&2; exit 2 ;;
 esac
+YADE_PY=$(sed -n 's/^YADE_PY = "\(.*\)"$/\1/p' analysis/paths.py)
 work=${WORK:-/tmp/drum_callgrind}/$variant; mkdir -p "$work"
 for n in "$n1" "$n2"; do
-  OMP_NUM_THREADS=1 PYTHONPATH=.:/usr/lib/x86_64-linux-gnu/yade-double/py valgrind --tool=callgrind \
+  OMP_NUM_THREADS=1 PYTHONPATH=.:$YADE_PY valgrind --tool=callgrind \
     --callgrind-out-file="$work/cg$n.out" /usr/bin/python3 -c "import yade; from yade import O; O.load('$state'); ${pre}O.run($n, True)" \
     > "$work/cg$n.log" 2>&1
   callgrind_annotate --inclusive=yes --threshold=100 "$work/cg$n.out" > "$work/cg$n.txt"

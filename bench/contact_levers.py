@@ -7,7 +7,7 @@ STATE: a saved paper-preset centre-point drum in steady rotation (bench/drum_pro
 it, R_i = |contact point - centre of mass of the member's clump| (EDEM's lever of the rolling torque,
 Eq. 7), and the normal force. Prints (and writes) the mean and normal-force-weighted R_i [mm] and their
 ratios to the member radius, for particle-particle ('pp') and particle-wall ('pw') contacts: the factor
-the 'particle' rolling lever (a constant, analysis.clump_shape.mean_surface_lever: 2.318) stands for.
+the 'particle' rolling lever (a constant, analysis.model.clump_shape.mean_surface_lever: 2.318) stands for.
 """
 import json
 import sys

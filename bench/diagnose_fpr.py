@@ -1,4 +1,4 @@
-"""False-positive rate and power curves of ``analysis.diagnosis`` on generated CCD data.
+"""False-positive rate and power curves of ``analysis.stats.diagnosis`` on generated CCD data.
 
   PYTHONPATH=. /usr/bin/python3 bench/diagnose_fpr.py [--seeds 500] [--power-seeds 40] [--out bench/diagnose_false_positive.json]
 
@@ -20,8 +20,8 @@ from multiprocessing import Pool
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from analysis.datagen import generate  # noqa: E402
-from analysis.diagnosis import diagnose  # noqa: E402
+from analysis.stats.datagen import generate  # noqa: E402
+from analysis.stats.diagnosis import diagnose  # noqa: E402
 
 N_MC = 1000
 FACTORS5 = ["x1", "x2", "x3", "x4", "x5"]

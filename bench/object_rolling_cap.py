@@ -19,7 +19,7 @@ import sys
 import numpy as np
 from yade import O, Sphere
 
-from analysis import angle as angle_mod
+from analysis.model import angle as angle_mod
 
 state, mu_r, out_path = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 samples = int(sys.argv[4]) if len(sys.argv) > 4 else 20

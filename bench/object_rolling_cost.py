@@ -25,7 +25,7 @@ import time
 import yade.config
 from yade import O, PyRunner, InteractionLoop
 
-from analysis.run_files import write_text_atomic
+from analysis.study.run_files import write_text_atomic
 
 import yade_scripts.contact_model as cm
 

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from analysis.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_scaling.sh)
+from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_scaling.sh)
 
 
 def aggregate(samples: list[dict]) -> dict:

@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from analysis.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_bench.sh)
+from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_bench.sh)
 
 LOOP_RE = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
 PEER_DT = 2.7e-5

@@ -8,7 +8,7 @@ then runs /usr/bin/yade-batch unchanged with the same arguments. Jobs should be 
 
 yade-batch itself evaluates the cells of ``!AFFINITY`` and ``!COUNT`` columns, and every job's
 ``readParamsFromTable`` evaluates all cells: so the table yade-batch reads is first checked by
-analysis.jobtable.read_jobtable (numbers and plain quoted names only, no ``!`` column but
+analysis.study.jobtable.read_jobtable (numbers and plain quoted names only, no ``!`` column but
 ``!OMP_NUM_THREADS``); a refused table stops yade-batch with one line and status 2, before any job.
 """
 import builtins
@@ -30,14 +30,16 @@ http.server.HTTPServer = LoopbackHTTPServer
 
 
 def _guard_table_reader() -> None:
-    """Make yade.utils.TableParamReader refuse (exit 2) a table analysis.jobtable does not accept."""
+    """Make yade.utils.TableParamReader refuse (exit 2) a table analysis.study.jobtable does not accept."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    for p in ("/usr/lib/x86_64-linux-gnu/yade-double/py", root):
-        if p not in sys.path:
-            sys.path.insert(0, p)
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from analysis.paths import YADE_PY
+    if YADE_PY not in sys.path:
+        sys.path.insert(0, YADE_PY)
     import yade.utils
     from analysis.errors import InputError
-    from analysis.jobtable import read_jobtable
+    from analysis.study.jobtable import read_jobtable
 
     stock = yade.utils.TableParamReader
 

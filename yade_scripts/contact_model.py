@@ -24,8 +24,8 @@ import os
 from yade import (FrictMat, Vector3, Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop, MatchMaker,
                   Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin, O, Sphere)
 
-from analysis import contact_params as cp
-from analysis.contact_params import paper_beta, yade_gamma_for_paper_energy, young_from_shear
+from analysis.model import contact_params as cp
+from analysis.model.contact_params import paper_beta, yade_gamma_for_paper_energy, young_from_shear
 
 CONVENTIONS = ("paper", "exact", "yade")
 

@@ -16,17 +16,17 @@ import time
 import numpy as np
 from yade import InteractionLoop, O, PyRunner
 
-from analysis import angle as angle_mod
-from analysis import frames as frames_mod
-from analysis import run_files
-from analysis.clump_shape import mean_surface_lever
-from analysis.contact_params import rayleigh_time
+from analysis.model import angle as angle_mod
+from analysis.study import frames as frames_mod
+from analysis.study import run_files
+from analysis.model.clump_shape import mean_surface_lever
+from analysis.model.contact_params import rayleigh_time
 from analysis.errors import InputError
-from analysis.flow_field import flow_summary
-from analysis.packing import place_particles
-from analysis.run_preset import load_template, preset_settings, run_folder, validate_params
-from analysis.steady_state import is_steady, standard_error
-from analysis.study import load_study
+from analysis.model.flow_field import flow_summary
+from analysis.model.packing import place_particles
+from analysis.study.presets import load_template, preset_settings, run_folder, validate_params
+from analysis.model.steady_state import is_steady, standard_error
+from analysis.study.definition import load_study
 from yade_scripts import contact_model, scene
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
@@ -44,7 +44,7 @@ def yade_version() -> str:
 
 
 def _clump_frame(cids: list[int]) -> dict:
-    """The clumps' poses and velocities as analysis.frames stores them: quaternions (w, x, y, z)."""
+    """The clumps' poses and velocities as analysis.study.frames stores them: quaternions (w, x, y, z)."""
     states = [O.bodies[i].state for i in cids]
     return {"pos": np.array([s.pos for s in states]), "vel": np.array([s.vel for s in states]),
             "quat": np.array([(q[3], q[0], q[1], q[2]) for q in (s.ori for s in states)]),

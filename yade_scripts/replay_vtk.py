@@ -2,7 +2,7 @@
 
     yade_scripts/yade_job.py -x yade_scripts/replay_vtk.py RUN_DIR OUT_DIR [PHASE] [EVERY]
 
-RUN_DIR: a finished run folder with frames.npz (analysis.frames). Rebuilds the run's drum (the same facets)
+RUN_DIR: a finished run folder with frames.npz (analysis.study.frames). Rebuilds the run's drum (the same facets)
 and its clumps, then for every EVERY-th frame of PHASE (default 'measure', EVERY 1; PHASE 'all' for every
 phase) puts each clump and member sphere where the frame has it (member velocity v + omega x r), turns the
 drum's facets to the frame's orientation, and records the scene with YADE's VTKRecorder (compressed XML):
@@ -18,8 +18,8 @@ import sys
 import numpy as np
 from yade import O, Quaternion, Vector3, VTKRecorder, utils
 
-from analysis import frames as frames_mod
-from analysis.run_files import read_summary, write_text_atomic
+from analysis.study import frames as frames_mod
+from analysis.study.run_files import read_summary, write_text_atomic
 from yade_scripts import contact_model, scene
 
 

@@ -11,7 +11,7 @@ import math
 from yade import (Bo1_Facet_Aabb, Bo1_Sphere_Aabb, ForceResetter, InsertionSortCollider, NewtonIntegrator, O,
                   utils)
 
-from analysis import contact_params as cp
+from analysis.model import contact_params as cp
 from yade_scripts import contact_model as cm
 
 RADIUS = 2.242e-3  # the clump template's member radius (studies/acerola_ccd/clump_template.json)

@@ -7,7 +7,7 @@ interpreter opens none. This launcher accepts the command line ``yade-batch`` gi
 ``--executable`` (``[--threads=N|--cores=LIST] [--nice=N] -x SCRIPT [args]``) and the
 ``YADE_BATCH=table:line`` environment, so ``yade.utils.readParamsFromTable`` works unchanged.
 Before YADE evaluates a table line, the table is parsed without eval and refused if any cell is
-not a number or a plain quoted name (analysis.jobtable).
+not a number or a plain quoted name (analysis.study.jobtable).
 
 Usage: yade_scripts/yade_job.py [--threads=N] [--nice=N] -x SCRIPT.py [script args]
 Exit status: the script's; 2 for a bad command line or a refused job table.
@@ -19,7 +19,9 @@ import runpy
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADE_PY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
+if ROOT not in sys.path:  # the project folder, so that analysis.paths (where YADE is) can be read
+    sys.path.insert(0, ROOT)
+from analysis.paths import YADE_PY  # noqa: E402
 
 
 def parse_command_line(argv: list[str]) -> tuple[int, str | None, int | None, str, list[str]]:
@@ -64,7 +66,7 @@ def main(argv: list[str]) -> int:
     batch = os.environ.get("YADE_BATCH", "")
     if batch:
         from analysis.errors import InputError
-        from analysis.jobtable import read_jobtable
+        from analysis.study.jobtable import read_jobtable
         table = batch.rsplit(":", 1)[0]
         try:
             read_jobtable(table)

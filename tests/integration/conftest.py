@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from analysis.paths import ROOT, YADE_PY
+
 STUDY = ROOT / "studies" / "acerola_ccd"
 PY = sys.executable
-YADE_PY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
 STUDY_FILES = ("study.toml", "clump_template.json", "table2.csv")
 
 TINY_PRESET = """

@@ -12,8 +12,7 @@ import time
 
 import pandas as pd
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from analysis.paths import ROOT
 
 
 def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
@@ -58,7 +57,7 @@ def test_make_ccd_smoke_runs_the_design_reports_and_resumes(tmp_path):
                           capture_output=True, text=True, timeout=600)
     if conf.returncode == 2:
         # a legitimate answer on a noisy smoke surface (e.g. a constant reduced model far from 52.6): one line,
-        # nothing simulated; the confirmation itself is then checked by tests/analysis/test_confirm.py
+        # nothing simulated; the confirmation itself is then checked by tests/analysis/runs/test_confirm.py
         err = [ln for ln in conf.stderr.splitlines() if ln.strip() and not ln.startswith("make")]
         assert len(err) == 1 and "confirm:" in err[0] and "Traceback" not in conf.stderr, conf.stderr[-2000:]
         assert not (study / "runs" / "smoke" / "confirm01").exists()

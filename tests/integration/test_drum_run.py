@@ -13,10 +13,10 @@ import sys
 import numpy as np
 import pytest
 
-from analysis import frames as fr
-from analysis import run_files
+from analysis.study import frames as fr
+from analysis.study import run_files
+from analysis.paths import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TINY = """
 [presets.tinyrun]
 n_particles = 20
@@ -109,7 +109,7 @@ def test_frames_rebuild_the_snapshot_and_follow_the_samples(tiny_run):
     _, folder = tiny_run
     s = run_files.read_summary(str(folder))
     assert "frames.npz" in s["files"] and s["frames"]["n_frames"] > 0
-    # the run records its measuring phase's flow (analysis.flow_field) in its summary
+    # the run records its measuring phase's flow (analysis.model.flow_field) in its summary
     assert s["flow"]["n_frames"] == s["angle"]["n_samples"] and 0 < s["flow"]["wall_rotation_ratio"] < 1.5
     assert s["flow"]["flowing_layer_status"] in ("layer", "none", "no_sign_change", "empty")
     f = fr.read_frames(str(folder))

@@ -16,7 +16,9 @@ import time
 
 import pytest
 
-from analysis import run_check, run_files
+from analysis.study import run_check
+
+from analysis.study import run_files
 
 pytestmark = pytest.mark.skipif(not os.path.exists("/usr/bin/yade-batch"), reason="YADE not installed")
 
@@ -262,9 +264,9 @@ def finished(tmp_path_factory):
 @pytest.mark.parametrize("name", sorted(CORRUPTIONS))
 def test_each_damage_is_detected_and_set_aside(h, finished, tmp_path, name):
     import shutil
-    from analysis.design import design_from_study
-    from analysis.pipeline import set_aside_bad_runs
-    from analysis.study import load_study
+    from analysis.stats.design import design_from_study
+    from analysis.runs.pipeline import set_aside_bad_runs
+    from analysis.study.definition import load_study
     study = tmp_path / "study"
     shutil.copytree(finished, study)
     folder = _runs(study) / "run27"
@@ -283,9 +285,9 @@ def test_stale_run_is_set_aside(h, finished, tmp_path):
     """A valid run whose parameters no longer match the study (levels edited) is not reused."""
     import io
     import shutil
-    from analysis.design import design_from_study
-    from analysis.pipeline import set_aside_bad_runs
-    from analysis.study import load_study
+    from analysis.stats.design import design_from_study
+    from analysis.runs.pipeline import set_aside_bad_runs
+    from analysis.study.definition import load_study
     study = tmp_path / "study"
     shutil.copytree(finished, study)
     toml = study / "study.toml"

@@ -1,13 +1,11 @@
-"""YADE's own reader (yade.utils.readParamsFromTable) reads a table written by analysis.jobtable."""
-from pathlib import Path
+"""YADE's own reader (yade.utils.readParamsFromTable) reads a table written by analysis.study.jobtable."""
 
 import pytest
 
-from analysis.design import design_from_study
-from analysis.jobtable import jobtable_rows, write_jobtable
-from analysis.study import load_study
-
-ROOT = Path(__file__).resolve().parents[2]
+from analysis.stats.design import design_from_study
+from analysis.study.jobtable import jobtable_rows, write_jobtable
+from analysis.study.definition import load_study
+from analysis.paths import ROOT
 
 
 def test_yade_reads_written_table(tmp_path, monkeypatch):

@@ -1,6 +1,6 @@
 """YADE 2023.02a single-contact checks of yade_scripts.contact_model against closed forms.
 
-Closed forms: the Hertz + damping ODE (analysis.contact_params.hertz_restitution), Hertz/Mindlin
+Closed forms: the Hertz + damping ODE (analysis.model.contact_params.hertz_restitution), Hertz/Mindlin
 stiffness (Eqs. 1, 2, 5), Eq. 12's pull-off, the lens volume of two overlapping spheres, free fall,
 the Rayleigh time. Every scene is reset by the builders in yade_scripts.single_contact.
 """
@@ -11,7 +11,7 @@ import pytest
 yade = pytest.importorskip("yade")
 from yade import O, utils  # noqa: E402
 
-from analysis import contact_params as cp  # noqa: E402
+from analysis.model import contact_params as cp  # noqa: E402
 from yade_scripts import contact_model as cm  # noqa: E402
 from yade_scripts import single_contact as sc  # noqa: E402
 

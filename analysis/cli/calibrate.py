@@ -1,0 +1,49 @@
+"""``calibrate`` verb: parameter sets predicted to give the experimental angle."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from analysis.stats.calibration import calibrate, summary_text
+from analysis.cli.common import parse_runs
+from analysis.cli.fit import fit_from_args
+from analysis.errors import InputError
+from analysis.study.definition import load_study
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="CSV with columns run, x1..xk and the response")
+    p.add_argument("--target", type=float, default=52.6, help="angle to reach [deg] (default 52.6)")
+    p.add_argument("--response", default="phi")
+    p.add_argument("--exclude", help="run ids to drop before fitting (e.g. 21 for the paper's Table 2)")
+    p.add_argument("--alpha", type=float, default=0.1, help="elimination threshold on p (default 0.1)")
+    p.add_argument("--hierarchical", action="store_true")
+    p.add_argument("--region", default="alpha", help="'alpha' (|x|<=alpha, default), 'cube' (|x|<=1) or a number")
+    p.add_argument("--starts", type=int, default=100, help="random starts (default 100)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--check-runs", default="16,20,25", help="runs to check the surface at (default 16,20,25)")
+    p.add_argument("--study", help="study folder for physical values (default: the CSV's folder, if it has one)")
+    p.add_argument("--json", help="write candidates as JSON here")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.starts < 1:
+        raise InputError(f"--starts {args.starts}: must be >= 1")
+    fit, df = fit_from_args(args)
+    study_dir = args.study or os.path.dirname(os.path.abspath(args.data))
+    study = load_study(study_dir) if args.study or os.path.isfile(os.path.join(study_dir, "study.toml")) else None
+    checks = [r for r in parse_runs(args.check_runs, df, "--check-runs") if r in set(df["run"])] \
+        if "run" in df.columns else []
+    cal = calibrate(fit, args.target, args.region, args.starts, args.seed, check_runs=checks, study=study)
+    names = {f.key: f.name for f in study.factors} if study else None
+    print(f"surface: {len(fit.terms) - 1} terms, n = {fit.n}, R2 = {fit.r2:.3f}")
+    print(summary_text(cal, names=names))
+    if args.json:
+        out = {"target": cal.target, "bound": cal.bound, "level": cal.level, "reachable": cal.reachable,
+               "fit": fit.to_dict(), "nearest": cal.nearest.to_dict("records"),
+               "narrowest": cal.narrowest.head(20).to_dict("records"),
+               "checks": cal.checks.to_dict("records")}
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(out, fh, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+    return 0

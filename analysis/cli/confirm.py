@@ -1,0 +1,23 @@
+"""CLI verb ``confirm``: run the calibrated parameter sets with the drum model (see analysis.runs.confirm)."""
+from __future__ import annotations
+
+import argparse
+
+from analysis.runs.confirm import run_confirmations
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--study", required=True, help="study folder (holds study.toml)")
+    p.add_argument("--preset", default="paper", help="preset whose finished runs give the surface")
+    p.add_argument("--sets", type=int, default=1, help="how many calibrated sets (nearest the centre first)")
+    p.add_argument("--jobs", type=int, default=1, help="simultaneous YADE jobs")
+    p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job")
+    p.add_argument("--new", action="store_true", help="recompute the sets from the current surface")
+    p.add_argument("--no-report", action="store_true", help="do not rewrite the report afterwards")
+    p.add_argument("--surface", default="preset", help="surface to calibrate on: 'preset' (its own runs, folders "
+                   "confirmKK) or 'table2' (refit of the paper's EDEM Table 2, folders transferKK)")
+
+
+def run(args: argparse.Namespace) -> int:
+    return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
+                             new=args.new, report=not args.no_report, source=args.surface)

@@ -1,0 +1,62 @@
+"""Command-line entry: ``/usr/bin/python3 -m analysis <verb> [options]``.
+
+Each verb lives in its own module, listed in ``VERBS``. A verb module defines
+``add_arguments(parser)`` and ``run(args) -> int``. Bad input raises
+:class:`analysis.errors.InputError`; it is printed as one line on stderr and the
+exit status is 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from analysis.errors import InputError
+
+# verb -> (module, one-line help). Add one line per verb.
+VERBS: dict[str, tuple[str, str]] = {
+    "diagnose": ("analysis.cli.diagnose", "search the residuals of the quadratic fit for a missing effect, add it, refit"),
+    "generate": ("analysis.cli.diagnose", "draw CCD test data with one injected, undeclared effect"),
+    "design": ("analysis.cli.design", "write a study's central composite design (coded + physical) as CSV"),
+    "jobtable": ("analysis.cli.jobtable", "write a study's design as a yade-batch parameter table"),
+    "fit": ("analysis.cli.fit", "fit a quadratic response surface (backward elimination) to a runs CSV"),
+    "calibrate": ("analysis.cli.calibrate", "parameter sets a fitted surface predicts to give the target angle"),
+    "paper": ("analysis.cli.paper", "compare the paper's Eq. 13 with a refit of its Table 2; write report/paper/"),
+    "clump": ("analysis.cli.clump", "build the 12-sphere clump template (JSON + PNG) of a study"),
+    "confirm": ("analysis.cli.confirm", "simulate the calibrated parameter sets again (runs/<preset>/confirmKK), then report"),
+    "loop": ("analysis.cli.loop", "YADE's residual against EDEM and the experiment, before/after a model change (two presets)"),
+    "ccd": ("analysis.cli.ccd", "run a study's design through yade-batch (resumable), then collect and report"),
+    "angle": ("analysis.cli.angle", "dynamic angle of repose (free-surface line fit) from a CSV of spheres x,y,z,r"),
+    "collect": ("analysis.cli.report", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),
+    "report": ("analysis.cli.report", "write the study report of a preset (YADE vs the paper's EDEM and Eq. 13)"),
+    "inspect": ("analysis.cli.inspect", "a run's animation, flow field and four angle estimators, from its frames"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python3 -m analysis", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    for verb, (module_name, help_text) in VERBS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(verb, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "verb", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 2

@@ -1,0 +1,258 @@
+"""The physical loop: YADE's residual against the paper's EDEM runs and the experiment, before and after a
+model change (one preset per model variant). No YADE import.
+
+Conventions: angles in degrees; residual = YADE phi - EDEM phi of the same design run (Table 2), so a
+negative residual means YADE's bed is flatter. Each preset is one variant of the drum model (e.g. ``paper``
+= YADE's rolling lever, ``paper_lever`` = Eq. 7's lever from the particle's centre of mass). Runs are
+compared only where both variants have a finished run; the centre points (coded 0) stand for the calibrated
+set of the paper's refit (within 0.25 coded units of it) when it is compared with the experiment.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import statsmodels.api as sm
+
+from analysis.results import runs_table as results
+from analysis.errors import InputError
+from analysis.study.definition import load_study
+
+
+def residual_frame(study_dir: str | Path, presets: Sequence[str]) -> pd.DataFrame:
+    """One row per design run: run, x1..xk, edem_phi, edem_sd, edem_inconsistent (the paper's * runs: "complete
+    particle slipping at wall and so much cohesion"), and per preset p: phi_p, sd_p, se_p, res_p, and
+    inconsistent_p (1 when the run finished but was flagged, e.g. bed slipping on the wall; NaN when missing)."""
+    study = load_study(study_dir)
+    t2 = pd.read_csv(study.directory / study.design["table2"], comment="#")
+    keys = study.factor_keys
+    df = t2[["run"] + keys].copy()
+    df["edem_phi"], df["edem_sd"] = t2["phi"].astype(float), t2["phi_sd"].astype(float)
+    df["edem_inconsistent"] = t2["inconsistent"].astype(int) if "inconsistent" in t2 else 0
+    for p in presets:
+        r = results.collect(study_dir, p).set_index("run")
+        ok = r["status"].isin(["ok", "inconsistent"]) & np.isfinite(r["phi"])
+        for col, src in (("phi", "phi"), ("sd", "phi_sd"), ("se", "phi_se")):
+            df[f"{col}_{p}"] = df["run"].map(r.loc[ok, src]).astype(float)
+        df[f"res_{p}"] = df[f"phi_{p}"] - df["edem_phi"]
+        flagged = (r["status"] == "inconsistent").astype(float).where(ok)
+        df[f"inconsistent_{p}"] = df["run"].map(flagged).astype(float)
+    return df
+
+
+def errors(res: np.ndarray) -> dict[str, float]:
+    """RMSE, mean (bias) and largest |residual| [deg] of the finite residuals; n."""
+    r = np.asarray(res, float)
+    r = r[np.isfinite(r)]
+    if not len(r):
+        return {"n": 0, "rmse": math.nan, "bias": math.nan, "max_abs": math.nan}
+    return {"n": int(len(r)), "rmse": float(np.sqrt(np.mean(r ** 2))), "bias": float(np.mean(r)),
+            "max_abs": float(np.max(np.abs(r)))}
+
+
+def regress_residual(df: pd.DataFrame, preset: str, factors: Sequence[str]) -> dict:
+    """The residual res_<preset> against each coded factor alone (OLS slope per coded unit, its SE and p,
+    Holm-adjusted over the factors), the factors it cannot be told apart from over these runs (|r| > 0.95
+    between the factors' columns), and the joint fit of all varying factors when the runs allow it
+    (n >= terms + 3). Degrees per coded unit."""
+    d = df[np.isfinite(df[f"res_{preset}"])]
+    if len(d) < 3:
+        raise InputError(f"residual of preset '{preset}': {len(d)} finished runs, at least 3 are needed")
+    y = d[f"res_{preset}"].to_numpy(float)
+    use = [f for f in factors if d[f].nunique() > 1]
+    single = {}
+    for f in use:
+        fit = sm.OLS(y, sm.add_constant(d[f].to_numpy(float))).fit()
+        others = [g for g in use if g != f and abs(np.corrcoef(d[f], d[g])[0, 1]) > 0.95]
+        single[f] = {"slope": float(fit.params[1]), "se": float(fit.bse[1]), "p": float(fit.pvalues[1]),
+                     "aliased_with": others}
+    order = sorted(single, key=lambda f: single[f]["p"])           # Holm step-down
+    m, running = len(order), 0.0
+    for i, f in enumerate(order):
+        running = max(running, min(1.0, (m - i) * single[f]["p"]))
+        single[f]["p_holm"] = running
+    out = {"n": int(len(d)), "mean": float(y.mean()), "mean_se": float(y.std(ddof=1) / math.sqrt(len(y))),
+           "single": single, "constant_factors": [f for f in factors if f not in use], "joint": None}
+    X = sm.add_constant(d[use].to_numpy(float), has_constant="add")
+    if use and len(d) >= X.shape[1] + 3 and np.linalg.matrix_rank(X) == X.shape[1]:
+        fit = sm.OLS(y, X).fit()
+        out["joint"] = {n: (float(c), float(s), float(p)) for n, c, s, p in
+                        zip(["Intercept"] + use, fit.params, fit.bse, fit.pvalues)}
+    return out
+
+
+def compare(df: pd.DataFrame, before: str, after: str, target_deg: float, factors: Sequence[str]) -> dict:
+    """Errors against EDEM on the runs both presets finished, the centre points against the experiment,
+    and the paired change per run (after - before: mean, its standard error, t)."""
+    both = df[np.isfinite(df[f"phi_{before}"]) & np.isfinite(df[f"phi_{after}"])]
+    if not len(both):
+        raise InputError(f"presets '{before}' and '{after}' have no finished run in common")
+    delta = (both[f"phi_{after}"] - both[f"phi_{before}"]).to_numpy(float)
+    centre = both[(both[list(factors)] == 0).all(axis=1)]
+    out = {"runs": [int(r) for r in both["run"]],
+           "before": {"preset": before, **errors(both[f"res_{before}"].to_numpy())},
+           "after": {"preset": after, **errors(both[f"res_{after}"].to_numpy())},
+           "change_after_minus_before": {"mean": float(delta.mean()),
+                                         "se": float(delta.std(ddof=1) / math.sqrt(len(delta))) if len(delta) > 1
+                                         else math.nan, "per_run": dict(zip(map(int, both["run"]), map(float, delta)))}}
+    ch = out["change_after_minus_before"]
+    ch["t"] = ch["mean"] / ch["se"] if ch["se"] and math.isfinite(ch["se"]) and ch["se"] > 0 else math.nan
+    # the runs' own standard errors of their means (time-series SEs), propagated to the mean change: with
+    # few runs the scatter of the paired differences (se above) can be far below them
+    se_runs = np.hypot(both[f"se_{before}"].to_numpy(float), both[f"se_{after}"].to_numpy(float))
+    ch["se_from_run_se"] = float(np.sqrt(np.sum(se_runs ** 2)) / len(se_runs)) if np.all(np.isfinite(se_runs)) \
+        else math.nan
+    # the angle of a bed that slips on the wall is not a dynamic angle of repose: errors also on the runs that
+    # are consistent in EDEM (not *) and in both YADE variants, and whether YADE flags the runs EDEM flagged
+    cons = both[(both["edem_inconsistent"] == 0) & (both[f"inconsistent_{before}"] == 0)
+                & (both[f"inconsistent_{after}"] == 0)]
+    out["consistent_runs"] = {"runs": [int(r) for r in cons["run"]],
+                              "before": errors(cons[f"res_{before}"].to_numpy()),
+                              "after": errors(cons[f"res_{after}"].to_numpy())}
+    out["flag_agreement"] = {
+        p: {"agree": int(((both[f"inconsistent_{p}"] == 1) == (both["edem_inconsistent"] == 1)).sum()),
+            "of": int(len(both)),
+            "yade_flagged": [int(r) for r in both.loc[both[f"inconsistent_{p}"] == 1, "run"]]}
+        for p in (before, after)}
+    out["flag_agreement"]["edem_flagged"] = [int(r) for r in both.loc[both["edem_inconsistent"] == 1, "run"]]
+    if len(both) >= 3:      # the residual's factor slopes before and after, on the same runs
+        out["residual_on_common_runs"] = {before: regress_residual(both, before, factors),
+                                          after: regress_residual(both, after, factors)}
+    if len(centre):
+        out["centre_vs_experiment"] = {
+            "runs": [int(r) for r in centre["run"]], "target_deg": target_deg,
+            "before_deg": float(centre[f"phi_{before}"].mean()), "after_deg": float(centre[f"phi_{after}"].mean()),
+            "before_error_deg": float(centre[f"phi_{before}"].mean() - target_deg),
+            "after_error_deg": float(centre[f"phi_{after}"].mean() - target_deg),
+            "edem_deg": float(centre["edem_phi"].mean())}
+    return out
+
+
+def residual_figure(df: pd.DataFrame, presets: Sequence[str], factor: str, path: str | Path) -> Path:
+    """Two panels: YADE vs EDEM per run for each preset, and the residual against one coded factor."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.4))
+    marks = ["o", "s", "^", "D"]
+    lo, hi = 35.0, 65.0
+    for k, p in enumerate(presets):
+        d = df[np.isfinite(df[f"phi_{p}"])]
+        if not len(d):
+            continue
+        err = errors(d[f"res_{p}"].to_numpy())
+        line = a.errorbar(d["edem_phi"], d[f"phi_{p}"], yerr=d[f"se_{p}"], fmt=marks[k % 4], capsize=3,
+                          label=f"{p}: RMSE {err['rmse']:.1f}, bias {err['bias']:+.1f} deg (n={err['n']})")
+        colour = line[0].get_color()
+        flagged = d[d.get(f"inconsistent_{p}", pd.Series(0, index=d.index)) == 1]
+        if len(flagged):         # YADE flagged the run (e.g. the bed slips on the wall): a ring around it
+            a.plot(flagged["edem_phi"], flagged[f"phi_{p}"], "o", ms=13, mfc="none", mec=colour, lw=1)
+        for r in d.itertuples():
+            star = "*" if getattr(r, "edem_inconsistent", 0) == 1 else ""
+            a.annotate(f"{r.run}{star}", (r.edem_phi, getattr(r, f"phi_{p}")), fontsize=7, xytext=(3, 2),
+                       textcoords="offset points")
+        jitter = (k - (len(presets) - 1) / 2) * 0.06
+        b.errorbar(d[factor] + jitter, d[f"res_{p}"], yerr=d[f"se_{p}"], fmt=marks[k % 4], capsize=3, label=p)
+        if len(flagged):
+            b.plot(flagged[factor] + jitter, flagged[f"res_{p}"], "o", ms=13, mfc="none", mec=colour, lw=1)
+        lo, hi = min(lo, d["edem_phi"].min(), d[f"phi_{p}"].min()) - 2, max(hi, d["edem_phi"].max()) + 2
+    a.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    a.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="EDEM phi (paper, Table 2) [deg]", ylabel="YADE phi [deg]",
+          title="YADE vs EDEM, same design runs (bars: SE)\nring: YADE flags the run (bed slips); 5*: a paper * run")
+    a.legend(fontsize=7, loc="upper left")
+    b.axhline(0, color="k", lw=0.8)
+    b.set(xlabel=f"coded {factor}", ylabel="YADE - EDEM [deg]", title=f"residual against {factor}")
+    b.legend(fontsize=8)
+    fig.tight_layout()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def transfer_vs_experiment(study_dir: str | Path, before: str, after: str, target_deg: float) -> dict | None:
+    """EDEM's calibrated set(s) (``make transfer``: runs/<preset>/transferKK) simulated with both presets,
+    against the experiment: per set before/after angle and error [deg]; None when no set ran in both."""
+    t = {p: results.confirmation_runs(study_dir, p, target_deg, prefix="transfer") for p in (before, after)}
+    if not all(len(v) for v in t.values()):
+        return None
+    ok = {p: v[np.isfinite(v["phi"]) & (v["status"] != "failed")].set_index("folder") for p, v in t.items()}
+    names = sorted(set(ok[before].index) & set(ok[after].index))
+    if not names:
+        return None
+    sets = []
+    for n in names:
+        rb, ra = ok[before].loc[n], ok[after].loc[n]
+        sets.append({"set": n, "params": {k: float(rb[k]) for k in rb.index if k.startswith("x") and k[1:].isdigit()},
+                     "before_deg": float(rb["phi"]), "after_deg": float(ra["phi"]),
+                     "before_se_deg": float(rb["phi_se"]), "after_se_deg": float(ra["phi_se"]),
+                     "before_error_deg": float(rb["phi"] - target_deg), "after_error_deg": float(ra["phi"] - target_deg),
+                     "inconsistent_before": int(rb["inconsistent"]), "inconsistent_after": int(ra["inconsistent"])})
+    return {"target_deg": target_deg, "what": "set(s) calibrated on the refit of the paper's Table 2 (EDEM) at the "
+            "experimental angle, simulated with each YADE variant", "sets": sets}
+
+
+def loop_markdown(res: dict, df: pd.DataFrame) -> str:
+    """The loop's result as Markdown: per-run angles before / after / EDEM, errors on the common runs, the
+    residual's slopes on them, the centre point against the experiment. ``res`` as written by ``loop``."""
+    c = res["compare"]
+    b, a = c["before"]["preset"], c["after"]["preset"]
+    runs = c["runs"]
+    lines = [f"# Physical loop: `{b}` -> `{a}`", "",
+             f"Made {res['made']} by `python3 -m analysis loop --study <study> --before {b} --after {a}` from the "
+             "run summaries; residual = YADE phi - EDEM phi (Table 2) [deg]; +- = the run's standard deviation over "
+             "its measuring phase (SE = its standard error of the mean).", "",
+             f"| run | coded x | YADE `{b}` | YADE `{a}` | EDEM | residual before | residual after | change |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    star = lambda flag: "*" if flag == 1 else ""       # noqa: E731  (* = flagged inconsistent, as in Table 2)
+    keys = [k for k in df.columns if k.startswith("x") and k[1:].isdigit()]
+    for r in runs:
+        row = df[df["run"] == r].iloc[0]
+        coded = " ".join(f"{row[k]:+.0f}" if float(row[k]).is_integer() else f"{row[k]:+.2f}" for k in keys)
+        lines.append(f"| {r} | {coded} | {row[f'phi_{b}']:.2f}{star(row[f'inconsistent_{b}'])} +- {row[f'sd_{b}']:.2f} "
+                     f"(SE {row[f'se_{b}']:.2f}) | {row[f'phi_{a}']:.2f}{star(row[f'inconsistent_{a}'])} +- "
+                     f"{row[f'sd_{a}']:.2f} (SE {row[f'se_{a}']:.2f}) | {row['edem_phi']:.2f}{star(row['edem_inconsistent'])} | "
+                     f"{row[f'res_{b}']:+.2f} | {row[f'res_{a}']:+.2f} | {row[f'phi_{a}'] - row[f'phi_{b}']:+.2f} |")
+    ch = c["change_after_minus_before"]
+    lines += ["", f"On these {len(runs)} runs: RMSE against EDEM **{c['before']['rmse']:.2f} -> {c['after']['rmse']:.2f} deg**, "
+              f"bias {c['before']['bias']:+.2f} -> {c['after']['bias']:+.2f}, largest |residual| "
+              f"{c['before']['max_abs']:.2f} -> {c['after']['max_abs']:.2f}; mean change {ch['mean']:+.2f} deg "
+              f"(SE {ch['se_from_run_se']:.2f} from the runs' own SEs). * = inconsistent (YADE: flagged, e.g. the bed "
+              "slips on the wall; EDEM: the paper's * runs, \"complete particle slipping at wall\")."]
+    cr, fa = c.get("consistent_runs"), c.get("flag_agreement")
+    if cr is not None:
+        lines += ["", f"On the runs consistent in EDEM and in both YADE variants ({', '.join(map(str, cr['runs'])) or 'none'}): "
+                  + (f"RMSE against EDEM **{cr['before']['rmse']:.2f} -> {cr['after']['rmse']:.2f} deg**, bias "
+                     f"{cr['before']['bias']:+.2f} -> {cr['after']['bias']:+.2f}." if cr["runs"] else "no error to give.")]
+    if fa is not None:
+        def _l(xs):
+            return ", ".join(map(str, xs)) or "none"
+        lines += ["", f"Inconsistent runs: EDEM {_l(fa['edem_flagged'])}; YADE `{b}` {_l(fa[b]['yade_flagged'])} "
+                  f"(agrees with EDEM's flag on {fa[b]['agree']} of {fa[b]['of']}); YADE `{a}` {_l(fa[a]['yade_flagged'])} "
+                  f"(agrees on {fa[a]['agree']} of {fa[a]['of']})."]
+    rc = c.get("residual_on_common_runs")
+    if rc:
+        lines += ["", "The residual against each factor alone on these runs (deg per coded unit, +- SE, p):", "",
+                  f"| factor | before (`{b}`) | after (`{a}`) |", "|---|---:|---:|"]
+        for f in rc[b]["single"]:
+            sb, sa = rc[b]["single"][f], rc[a]["single"].get(f)
+            alias = f" (aliased with {', '.join(sb['aliased_with'])})" if sb["aliased_with"] else ""
+            lines.append(f"| {f}{alias} | {sb['slope']:+.2f} +- {sb['se']:.2f} (p {sb['p']:.3f}) | "
+                         + (f"{sa['slope']:+.2f} +- {sa['se']:.2f} (p {sa['p']:.3f})" if sa else "-") + " |")
+    e = c.get("centre_vs_experiment")
+    if e:
+        lines += ["", f"Centre point (runs {', '.join(map(str, e['runs']))}) against the experiment's {e['target_deg']:g} deg: "
+                  f"**{e['before_deg']:.2f} -> {e['after_deg']:.2f} deg** (error {e['before_error_deg']:+.2f} -> "
+                  f"{e['after_error_deg']:+.2f}; EDEM {e['edem_deg']:.2f})."]
+    tr = res.get("transfer_vs_experiment")
+    for s in (tr or {}).get("sets", []):
+        coded = ", ".join(f"{v:+.2f}" for v in s["params"].values())
+        lines += ["", f"EDEM's calibrated set `{s['set']}` (coded {coded}; `make transfer`) against the experiment's "
+                  f"{tr['target_deg']:g} deg: **{s['before_deg']:.2f} -> {s['after_deg']:.2f} deg** (SE "
+                  f"{s['before_se_deg']:.2f}, {s['after_se_deg']:.2f}; error {s['before_error_deg']:+.2f} -> "
+                  f"{s['after_error_deg']:+.2f})."]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,193 @@
+"""Confirmation runs: simulate the calibrated parameter sets again and put them beside the experiment.
+
+``make confirm`` -> ``python3 -m analysis confirm``: fit the response surface to the preset's finished runs
+(the report's fit, analysis.report.document.fit_surface), invert it at the experimental angle (analysis.stats.calibration,
+the report's seed and starts, so the sets are the report's tables), take the ``n_sets`` first sets (those
+nearest the design centre, then those with the narrowest prediction interval), and run each once with the drum model through the same safe launcher as ``make ccd``
+(yade_scripts/yade_job.py, a job table parsed without eval). Set k (1-based) is run id 900 + k (its seed
+is study seed + 900 + k) in folder ``runs/<preset>/confirmKK``; ``runs/<preset>/confirm.json`` records
+the surface's prediction for each set. The report's "Confirmation runs" section reads those folders.
+
+A finished confirm folder is never recomputed; the sets are fixed in confirm.json at the first call, so
+a later call (after more CCD runs changed the surface) completes the same sets unless ``--new`` is given.
+
+``--surface table2`` (``make transfer``) does the same with the sets calibrated on the refit of the
+paper's Table 2 (EDEM's results, run 21 excluded, as the report's "paper side by side"): EDEM's
+calibration carried into YADE. They run as ``runs/<preset>/transferKK`` (run id 950 + k, plan in
+``transfer.json``) and need no YADE CCD, so they can be run on any preset, before and after a model change.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.study import run_files
+from analysis.errors import InputError
+from analysis.paths import DRUM, LAUNCHER, ROOT
+from analysis.study.jobtable import PARAM_COLUMNS, number_cell, quote_name, read_jobtable, write_jobtable
+
+# surface the sets are calibrated on -> (folder prefix, run id base)
+SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
+
+
+def check_source(source: str) -> tuple[str, int]:
+    """(folder prefix, run id base) of a ``--surface`` choice; one-line error otherwise."""
+    if source not in SOURCES:
+        raise InputError(f"--surface {source!r}: choose {' or '.join(SOURCES)}")
+    return SOURCES[source]
+
+
+def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 100,
+                    source: str = "preset") -> tuple[pd.DataFrame, dict]:
+    """The ``n_sets`` calibrated sets nearest the design centre (coded x.., physical, pred, PI) and the fit.
+
+    ``source``: "preset" = the surface fitted to the preset's own runs; "table2" = the refit of the
+    paper's Table 2 (EDEM), whatever the preset has run."""
+    from analysis.report import document as report
+    from analysis.stats.calibration import calibrate
+    check_source(source)
+    c = report.build_context(study_dir, preset)
+    if source == "table2":
+        fit, what = c.comparison.refit, "refit of the paper's Table 2 (EDEM), run 21 excluded"
+    else:
+        if c.surface.fit is None:
+            raise InputError(f"confirm: preset '{preset}' has no response surface yet ({c.surface.why.rstrip('.')})")
+        fit, what = c.surface.fit, f"fitted to the runs of preset '{preset}'"
+    cal = calibrate(fit, c.target, "alpha", n_starts, c.study.seed, check_runs=(), study=c.study)
+    if not cal.reachable or not len(cal.nearest):
+        raise InputError(f"confirm: no parameter set inside |x_i| <= {cal.bound:.3f} is predicted to give "
+                         f"{c.target:g} deg on the surface {what}")
+    # set 1..: the local minima of |x| on the level set (nearest the centre), then the level-set points with
+    # the narrowest prediction intervals
+    sets = pd.concat([cal.nearest, cal.narrowest], ignore_index=True)
+    sets = sets.loc[~sets[list(c.study.factor_keys)].round(3).duplicated()].head(n_sets).reset_index(drop=True)
+    meta = {"target_deg": c.target, "surface": what, "terms": list(fit.term_names), "n_runs_fitted": int(fit.n),
+            "search_bound_coded": cal.bound, "n_starts": n_starts, "seed": c.study.seed}
+    return sets, meta
+
+
+def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: int,
+             source: str = "preset") -> list[dict[str, str]]:
+    """Job-table rows of the sets: description confirmKK (transferKK), run 900 (950) + k, physical values, out."""
+    from analysis.study.definition import check_range
+    prefix, base = check_source(source)
+    rows = []
+    ref = os.path.relpath(study_dir)
+    for k, r in enumerate(sets.itertuples(index=False), start=1):
+        name = f"{prefix}{k:02d}"
+        row = {"description": name, "run": number_cell(base + k, f"{name} column 'run'")}
+        for col in PARAM_COLUMNS:
+            v = float(study.material["poisson_ratio"]) if col == "poisson_ratio" else float(getattr(r, col))
+            check_range(f"{name} column '{col}'", col, v)
+            row[col] = number_cell(v, f"{name} column '{col}'")
+        row["preset"] = quote_name(preset, "preset")
+        row["study"] = quote_name(ref, "study path")
+        row["out"] = quote_name(os.path.join(ref, "runs", preset, name), "out folder")
+        row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")
+        rows.append(row)
+    return rows
+
+
+def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, source: str = "preset") -> dict:
+    from analysis.study.definition import load_study
+    prefix, base = check_source(source)
+    study = load_study(study_dir)
+    path = Path(study_dir) / "runs" / preset / f"{prefix}.json"
+    if path.is_file() and not new:
+        plan = json.loads(path.read_text(encoding="utf-8"))
+        if len(plan["sets"]) >= n_sets:
+            return plan
+    sets, meta = calibrated_sets(study_dir, preset, n_sets, source=source)
+    cols = study.factor_keys + [f.name for f in study.factors] + ["distance", "pred", "pi_low", "pi_high"]
+    plan = {**meta, "preset": preset, "made": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "sets": [{"name": f"{prefix}{k:02d}", "run": base + k, **{c: float(r[c]) for c in cols}}
+                     for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
+    return plan
+
+
+def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 1, threads: int = 1,
+                      new: bool = False, report: bool = True, poll_s: float = 30.0, out=None,
+                      source: str = "preset") -> int:
+    """Plan (or reuse) the sets, run the unfinished ones, rewrite the report; 0 ok, 1 a run failed."""
+    out = sys.stdout if out is None else out
+    from analysis.study.presets import preset_settings
+    from analysis.study.definition import load_study
+    for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    prefix, _ = check_source(source)
+    study = load_study(study_dir)
+    preset_settings(study, preset)
+    plan = _load_or_make_plan(study_dir, preset, n_sets, new, source)
+    sets = pd.DataFrame(plan["sets"][:n_sets])
+    runs_dir = Path(study_dir) / "runs" / preset
+    rows = job_rows(study, sets, study_dir, preset, threads, source)
+    table = runs_dir / f"{prefix}.table"
+    write_jobtable(table, rows)
+    parsed = read_jobtable(table)
+    logs = runs_dir / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    todo = [(r, row) for r, row in zip(sets.itertuples(index=False), parsed)
+            if not run_files.is_complete(str(runs_dir / r.name))]
+    print(f"[confirm] preset {preset}: {len(sets)} set(s) calibrated on the surface {plan.get('surface', '')}, "
+          f"{len(sets) - len(todo)} already run, {len(todo)} to run", file=out, flush=True)
+    for r in sets.itertuples(index=False):
+        print(f"[confirm] {r.name}: surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] at "
+              + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    running: list[tuple[str, subprocess.Popen]] = []
+    queue = list(todo)
+    while queue or running:
+        while queue and len(running) < jobs:
+            r, row = queue.pop(0)
+            log = open(logs / f"{r.name}.log", "w", encoding="utf-8")
+            cmd = [sys.executable, str(LAUNCHER), f"--threads={threads}", "-x", str(DRUM)]
+            proc = subprocess.Popen(cmd, env=dict(env, YADE_BATCH=f"{table}:{row['_line']}"), stdout=log,
+                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=os.getcwd())
+            log.close()
+            running.append((r.name, proc))
+        time.sleep(min(poll_s, 1.0) if not running else 0.2)
+        for name, proc in list(running):
+            if proc.poll() is not None:
+                running.remove((name, proc))
+                print(f"[confirm] {name}: job ended with status {proc.returncode}", file=out, flush=True)
+        _print_progress(runs_dir, [n for n, _ in running], out, poll_s)
+    failed = []
+    for r in sets.itertuples(index=False):
+        s = run_files.read_summary(str(runs_dir / r.name))
+        if s is None or s.get("status") == "failed":
+            failed.append(r.name)
+            print(f"[confirm] {r.name} FAILED: see {logs / (r.name + '.log')}", file=out, flush=True)
+        else:
+            phi = (s.get("angle") or {}).get("mean_deg")
+            print(f"[confirm] {r.name}: YADE {phi:.2f} deg (surface {r.pred:.2f}, experiment "
+                  f"{plan['target_deg']:g})", file=out, flush=True)
+    if report:
+        from analysis.report.document import write_report
+        print(f"[confirm] report: {write_report(study_dir, preset)}", file=out, flush=True)
+    return 1 if failed else 0
+
+
+_last_print = [0.0]
+
+
+def _print_progress(runs_dir: Path, names: list[str], out, every_s: float) -> None:
+    if not names or time.time() - _last_print[0] < every_s:
+        return
+    _last_print[0] = time.time()
+    for n in names:
+        try:
+            p = json.loads((runs_dir / f"{n}.partial" / "progress.json").read_text(encoding="utf-8"))
+            print(f"[confirm] {n}: {p['phase']} t = {p['time']:.2f} of <= {p['target_time']:.2f} s simulated, "
+                  f"{p['wall_s'] / 60:.1f} min wall", file=out, flush=True)
+        except (OSError, ValueError, KeyError):
+            pass

@@ -1,0 +1,195 @@
+"""Run presets of a study: the settings one drum run needs, merged and validated (no YADE).
+
+A preset is a table ``[presets.NAME]`` in study.toml. Every key below has a default; the
+study's [drum] and the named assumptions supply the drum geometry. Times are simulated
+seconds, angles degrees, lengths metres.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+from analysis.errors import InputError
+from analysis.study.definition import RANGES, Study, check_range
+
+DEFAULTS: dict[str, object] = {
+    "template": "clump_template.json",   # file in the study folder
+    "n_particles": None,                 # default: [drum] n_particles
+    "drum_diameter": None,               # default: [drum] diameter
+    "drum_length": None,                 # default: [assumptions.drum_length] value
+    "speed_rpm": None,                   # default: [drum] speed_rpm
+    "drum_segments": 48,                 # facets around the circumference
+    "wall_friction": None,               # None = the run's static friction
+    "restitution_convention": "exact",   # 'exact' (rebound e as asked, as EDEM), 'paper' (Eqs. 4, 6 betas), 'yade'
+    "rolling_lever": "sphere",           # Eq. 7's R_i: 'sphere' = member radius (YADE); 'particle' = mean
+                                         # distance of the clump surface from its centre of mass (EDEM's R_i)
+    "rolling_model": "relative",         # 'relative': YADE's rolling spring on the relative rotation, capped at
+                                         # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
+                                         # rotation, R_i per contact (contact_model.apply_object_rolling_torques)
+    "object_rolling_every": 10,          # 'object': steps between updates of the (held) torques
+    "object_rolling_demand_every": None, # 'object': None = Eq. 7's demand recomputed at every update (the
+                                         # reference engine); K = torques applied every step (needs
+                                         # object_rolling_every = 1), demand from the contacts every K steps
+                                         # (contact_model.ObjectRolling: the same physics at a tenth of the cost)
+    "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
+    "fill_max_failures": 3000,           # consecutive rejected tries that end a round
+    "fill_settle_time": 0.08,            # s of settling between rounds
+    "dt_fraction": 0.2,                  # of the Rayleigh time (paper sec. 3.2)
+    "verlet_factor": 0.1,                # collider Verlet distance, in sphere radii
+    "sample_interval": 0.04,             # s between angle samples
+    "settle_speed": 0.01,                # m/s: settled when the rms particle speed is below this
+    "settle_min_time": 0.1,
+    "settle_max_time": 1.0,
+    "spinup_min_time": 0.5,
+    "spinup_max_time": 3.0,
+    "steady_window": 0.4,                # s, windows compared by the steady-state test
+    "steady_tol_deg": 1.0,
+    "measure_min_time": 1.0,
+    "measure_max_time": 3.0,
+    "target_se_deg": 0.3,
+    "max_speed": 3.0,                    # m/s rms: above this the run has blown up
+    "max_overlap_fraction": 0.25,        # of the sphere radius
+    "slip_ratio": 0.5,                   # wall-layer rotation below this fraction of the drum's = slip
+}
+POSITIVE = ("fill_rounds", "fill_max_failures", "fill_settle_time", "n_particles", "drum_diameter", "drum_length", "speed_rpm", "drum_segments", "dt_fraction",
+            "sample_interval", "settle_speed", "settle_max_time", "spinup_max_time", "steady_window",
+            "steady_tol_deg", "measure_min_time", "measure_max_time", "target_se_deg", "max_speed",
+            "max_overlap_fraction")
+INTEGER = ("n_particles", "drum_segments", "fill_rounds", "fill_max_failures")
+
+
+def preset_settings(study: Study, name: str) -> dict:
+    """The full settings of preset ``name`` (defaults filled in); raises InputError."""
+    src = f"{study.path}: [presets.{name}]"
+    if name not in study.presets:
+        raise InputError(f"{study.path}: no preset '{name}' (have: {', '.join(sorted(study.presets)) or 'none'})")
+    given = study.presets[name]
+    unknown = [k for k in given if k not in DEFAULTS]
+    if unknown:
+        raise InputError(f"{src}: unknown key '{unknown[0]}' (allowed: {', '.join(DEFAULTS)})")
+    s = dict(DEFAULTS)
+    s.update(given)
+    for key, default in (("n_particles", study.drum["n_particles"]), ("drum_diameter", study.drum["diameter"]),
+                         ("speed_rpm", study.drum["speed_rpm"])):
+        if s[key] is None:
+            s[key] = default
+    if s["drum_length"] is None:
+        s["drum_length"] = float(study.assumptions.get("drum_length", {}).get("value", study.drum["diameter"]))
+    for k in POSITIVE:
+        v = s[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise InputError(f"{src}: {k} = {v!r} must be a number > 0")
+    for k in INTEGER:
+        if not isinstance(s[k], int) or isinstance(s[k], bool):
+            raise InputError(f"{src}: {k} = {s[k]!r} must be an integer >= 1")
+    for k in ("settle_min_time", "spinup_min_time"):
+        v = s[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise InputError(f"{src}: {k} = {v!r} must be a number >= 0")
+    v = s["slip_ratio"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+        raise InputError(f"{src}: slip_ratio = {v!r} outside the allowed range [0, 1]")
+    if not isinstance(s["template"], str) or not s["template"]:
+        raise InputError(f"{src}: template = {s['template']!r} must be a file name in the study folder")
+    if s["dt_fraction"] > 0.5:
+        raise InputError(f"{src}: dt_fraction = {s['dt_fraction']!r} above 0.5 of the Rayleigh time is unstable")
+    if s["rolling_lever"] not in ("sphere", "particle"):
+        raise InputError(f"{src}: rolling_lever = {s['rolling_lever']!r} (allowed: 'sphere', 'particle')")
+    if s["rolling_model"] not in ("relative", "object"):
+        raise InputError(f"{src}: rolling_model = {s['rolling_model']!r} (allowed: 'relative', 'object')")
+    if isinstance(s["object_rolling_every"], bool) or not isinstance(s["object_rolling_every"], int) \
+            or s["object_rolling_every"] < 1:
+        raise InputError(f"{src}: object_rolling_every = {s['object_rolling_every']!r} must be an integer >= 1")
+    k = s["object_rolling_demand_every"]
+    if k is not None:
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise InputError(f"{src}: object_rolling_demand_every = {k!r} must be an integer >= 1")
+        if s["object_rolling_every"] != 1:
+            raise InputError(f"{src}: object_rolling_demand_every needs object_rolling_every = 1 (the torques "
+                             f"are applied every step; it is {s['object_rolling_every']!r})")
+    if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
+        raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
+                         f"at 'sphere' (it is {s['rolling_lever']!r})")
+    if s["restitution_convention"] not in ("exact", "paper", "yade"):
+        raise InputError(f"{src}: restitution_convention = {s['restitution_convention']!r} (allowed: 'exact', 'paper', 'yade')")
+    if s["wall_friction"] is not None:
+        check_range(f"{src}: wall_friction", "static_friction", s["wall_friction"])
+    for a, b in (("settle_min_time", "settle_max_time"), ("spinup_min_time", "spinup_max_time"),
+                 ("measure_min_time", "measure_max_time")):
+        if s[a] > s[b]:
+            raise InputError(f"{src}: {a} {s[a]!r} > {b} {s[b]!r} (need {a} <= {b})")
+    check_drum_fits(src, s, load_template(os.path.join(study.directory, s["template"])))
+    s["n_particles"] = int(s["n_particles"])
+    s["drum_segments"] = int(s["drum_segments"])
+    s["fill_rounds"] = int(s["fill_rounds"])
+    s["fill_max_failures"] = int(s["fill_max_failures"])
+    return s
+
+
+MAX_SOLID_FRACTION = 0.5   # particle volume / drum volume; a random packing (~0.6) would overfill the drum
+
+
+def template_bounding_radius(template: dict) -> float:
+    """Radius (m) of the smallest sphere about the clump's origin (its centre of mass) holding every sphere."""
+    return max(math.sqrt(x * x + y * y + z * z) + r for x, y, z, r in template["spheres"])
+
+
+def check_drum_fits(src: str, s: dict, template: dict) -> None:
+    """InputError if the drum is too small for the clump or for ``n_particles`` of them."""
+    rb = template_bounding_radius(template)
+    if not s["drum_diameter"] > 4 * rb:
+        raise InputError(f"{src}: drum_diameter = {s['drum_diameter']!r} m too small for the clump (bounding "
+                         f"radius {rb:.4g} m): allowed > {4 * rb:.4g} m (two particles across)")
+    if not s["drum_length"] > 2 * rb:
+        raise InputError(f"{src}: drum_length = {s['drum_length']!r} m too short for the clump (bounding "
+                         f"radius {rb:.4g} m): allowed > {2 * rb:.4g} m")
+    vol = template.get("union_volume")
+    if isinstance(vol, (int, float)) and vol > 0:
+        drum = math.pi * (0.5 * s["drum_diameter"]) ** 2 * s["drum_length"]
+        frac = s["n_particles"] * vol / drum
+        if frac > MAX_SOLID_FRACTION:
+            n_max = int(MAX_SOLID_FRACTION * drum / vol)
+            raise InputError(f"{src}: n_particles = {s['n_particles']!r} do not fit the drum (solid fraction "
+                             f"{frac:.2f} > {MAX_SOLID_FRACTION}): allowed 1..{n_max}")
+
+
+def load_template(path: str) -> dict:
+    """The clump template JSON (spheres [[x,y,z,r]...] in m, mass kg, principal_inertia kg m^2)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            t = json.load(f)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read clump template ({exc.strerror})") from None
+    except ValueError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(t, dict):
+        raise InputError(f"{path}: clump template must be a JSON object")
+    for k in ("spheres", "mass", "principal_inertia"):
+        if k not in t:
+            raise InputError(f"{path}: clump template lacks '{k}'")
+    ok = isinstance(t["spheres"], list) and t["spheres"] and all(
+        isinstance(s, list) and len(s) == 4 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                   and math.isfinite(v) for v in s) and s[3] > 0
+        for s in t["spheres"])
+    if not ok:
+        raise InputError(f"{path}: 'spheres' must be a non-empty list of [x, y, z, r>0] (m)")
+    if isinstance(t["mass"], bool) or not isinstance(t["mass"], (int, float)) or not t["mass"] > 0:
+        raise InputError(f"{path}: mass {t['mass']!r} must be > 0")
+    return t
+
+
+def validate_params(params: dict, where: str = "run parameters") -> None:
+    """Physical range check of one run's contact parameters (InputError names the offender)."""
+    for k, (lo, lo_in, hi, hi_in) in RANGES.items():
+        if k not in params:
+            raise InputError(f"{where}: missing parameter '{k}'")
+        v = params[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{where}: {k} = {v!r} is not a finite number")
+        check_range(f"{where}", k, v)
+
+
+def run_folder(study_dir: str, preset: str, run: int) -> str:
+    """Where run ``run`` of ``preset`` lives: <study>/runs/<preset>/runNN."""
+    return os.path.join(study_dir, "runs", preset, f"run{int(run):02d}")

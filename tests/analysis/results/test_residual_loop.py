@@ -1,0 +1,172 @@
+"""analysis.results.residual_loop: residual against EDEM, its regression on the factors, before/after errors.
+
+Fake run folders (test_results helpers) carry EDEM's Table 2 angle plus a known residual, so the tool must
+give that residual back, its slope on the factor it was built from, and the errors before and after.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from analysis.results import residual_loop as mr
+from analysis.errors import InputError
+
+from tests.synthetic.fake_runs import T2, make_study, write_fake_run
+
+KEYS = ["x1", "x2", "x3", "x4", "x5"]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """'before': residual -6 - 2 x4 on every run but 21; 'after': residual -1 on runs 1, 2, 27, 28."""
+    d = make_study(tmp_path_factory.mktemp("loop"))
+    for r in T2.itertuples():
+        if r.run != 21:
+            write_fake_run(d, r.run, r.phi - 6.0 - 2.0 * r.x4, 1.0, preset="before")
+        if r.run in (1, 2, 27, 28):
+            write_fake_run(d, r.run, r.phi - 1.0, 1.0, preset="after")
+    return d
+
+
+def test_residual_is_yade_minus_edem(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    row = df.set_index("run").loc[12]
+    assert row["res_before"] == pytest.approx(-6.0 - 2.0 * 1.0)
+    assert math.isnan(df.set_index("run").loc[21, "res_before"])
+    assert df["res_after"].dropna().tolist() == pytest.approx([-1.0] * 4)
+
+
+def test_regression_finds_the_built_in_slope_and_only_it(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    reg = mr.regress_residual(df, "before", KEYS)
+    assert reg["n"] == 27
+    assert reg["single"]["x4"]["slope"] == pytest.approx(-2.0, abs=1e-9)
+    assert reg["single"]["x4"]["p_holm"] < 1e-6
+    for f in ("x1", "x2", "x3", "x5"):                        # orthogonal design: no slope leaks into them
+        assert abs(reg["single"][f]["slope"]) < 1e-9
+    assert reg["joint"]["x4"][0] == pytest.approx(-2.0, abs=1e-9)
+
+
+def test_aliasing_is_named_on_a_sub_design():
+    # runs 1, 2, 11, 12 of Table 2 and a centre: x1 = x3 and x4 = -x5 there
+    sub = T2[T2["run"].isin([1, 2, 11, 12, 27])][["run"] + KEYS].copy()
+    sub["res_p"] = -6.0 - 2.0 * sub["x4"]
+    reg = mr.regress_residual(sub, "p", KEYS)
+    assert reg["single"]["x1"]["aliased_with"] == ["x3"]
+    assert reg["single"]["x4"]["aliased_with"] == ["x5"] and reg["single"]["x5"]["slope"] == pytest.approx(2.0)
+    assert reg["joint"] is None                               # 5 runs cannot hold 6 terms + 2 df
+
+
+def test_compare_on_the_common_runs(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    c = mr.compare(df, "before", "after", 52.6, KEYS)
+    assert c["runs"] == [1, 2, 27, 28]
+    res_before = np.array([-6 - 2 * x for x in (-1, 1, 0, 0)], float)
+    assert c["before"]["rmse"] == pytest.approx(math.sqrt(np.mean(res_before ** 2)))
+    assert c["after"]["rmse"] == pytest.approx(1.0) and c["after"]["bias"] == pytest.approx(-1.0)
+    assert c["change_after_minus_before"]["mean"] == pytest.approx(np.mean(-1.0 - res_before))
+    # fake runs have se = sd / 3 = 1/3 in both presets: sqrt(4 x 2/9) / 4
+    assert c["change_after_minus_before"]["se_from_run_se"] == pytest.approx(math.sqrt(4 * 2 / 9) / 4)
+    e = c["centre_vs_experiment"]
+    edem_centre = T2[T2["run"].isin([27, 28])]["phi"].mean()
+    assert e["before_deg"] == pytest.approx(edem_centre - 6.0) and e["after_deg"] == pytest.approx(edem_centre - 1.0)
+
+
+def test_too_few_runs_and_no_common_runs_are_errors(study):
+    df = mr.residual_frame(study, ["before", "after"])
+    with pytest.raises(InputError, match="at least 3"):
+        mr.regress_residual(df[df["run"].isin([1, 2])], "before", KEYS)
+    with pytest.raises(InputError, match="no finished run in common"):
+        mr.compare(df[df["run"] == 5], "before", "after", 52.6, KEYS)
+
+
+def test_loop_markdown_rows_and_errors_come_from_the_runs(study):
+    """The Markdown has one row per common run with YADE before/after and EDEM's Table 2 angle, and its RMSEs
+    are those of the printed residuals (before: -6 - 2 x4 on runs 1, 2, 27, 28; after: -1)."""
+    df = mr.residual_frame(study, ["before", "after"])
+    res = {"made": "now", "compare": mr.compare(df, "before", "after", 52.6, KEYS)}
+    md = mr.loop_markdown(res, df)
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert [int(r.split("|")[1]) for r in rows] == [1, 2, 27, 28]
+    t2 = T2.set_index("run")
+    for r in rows:
+        cells = [c.strip() for c in r.split("|")[1:-1]]
+        assert float(cells[4].rstrip("*")) == pytest.approx(t2.loc[int(cells[0]), "phi"], abs=0.005)
+        assert cells[4].endswith("*") == bool(t2.loc[int(cells[0]), "inconsistent"])      # Table 2 star
+        assert float(cells[6]) == pytest.approx(-1.0, abs=0.005)
+    before = np.array([-6 - 2 * t2.loc[r, "x4"] for r in (1, 2, 27, 28)])
+    assert f"**{np.sqrt(np.mean(before ** 2)):.2f} -> 1.00 deg**" in md
+    # runs 1 and 2 differ in x4 and x5 only at x1 = x2 = x3 = -1: the slope table names the aliases
+    assert "| x4 (aliased with x5) | -2.00" in md
+
+
+def test_consistent_runs_and_flag_agreement(tmp_path):
+    """Runs 1 and 2 are * runs in Table 2. 'after' flags both as slipping (as EDEM did) and misses their angle
+    by 10 deg; both variants are right at 27 (after) and off by 5 (before): the error on the consistent runs
+    is taken on 27 and 28 alone, and the flags agree with EDEM's on 4 of 4 runs after, 2 of 4 before."""
+    d = make_study(tmp_path)
+    t2 = T2.set_index("run")
+    for r in (1, 2, 27, 28):
+        write_fake_run(d, r, t2.loc[r, "phi"] - 5.0, 1.0, preset="before")
+        slip = r in (1, 2)
+        write_fake_run(d, r, t2.loc[r, "phi"] - (10.0 if slip else 0.0), 1.0, preset="after",
+                       status="inconsistent" if slip else "ok", flags=["bed slips on the wall"] if slip else ())
+    df = mr.residual_frame(d, ["before", "after"])
+    c = mr.compare(df, "before", "after", 52.6, KEYS)
+    assert c["consistent_runs"]["runs"] == [27, 28]
+    assert c["consistent_runs"]["before"]["rmse"] == pytest.approx(5.0)
+    assert c["consistent_runs"]["after"]["rmse"] == pytest.approx(0.0, abs=1e-9)
+    assert c["after"]["rmse"] == pytest.approx(np.sqrt((100 + 100) / 4))          # all four runs
+    fa = c["flag_agreement"]
+    assert fa["edem_flagged"] == [1, 2] and fa["after"]["yade_flagged"] == [1, 2] and fa["after"]["agree"] == 4
+    assert fa["before"]["yade_flagged"] == [] and fa["before"]["agree"] == 2
+    md = mr.loop_markdown({"made": "now", "compare": c}, df)
+    assert "| 1 | -1 -1 -1 -1 +1 |" in md and "* +- 1.00" in md
+
+
+def test_residual_figure_is_written_with_flagged_runs(tmp_path, monkeypatch):
+    """The figure is a PNG, and a flagged run adds its ring (one more line per panel than without flags)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    d = make_study(tmp_path)
+    t2 = T2.set_index("run")
+    for r in (1, 27):
+        write_fake_run(d, r, t2.loc[r, "phi"] - 5.0, 1.0, preset="before")
+        write_fake_run(d, r, t2.loc[r, "phi"], 1.0, preset="after",
+                       status="inconsistent" if r == 1 else "ok", flags=["bed slips"] if r == 1 else ())
+    df = mr.residual_frame(d, ["before", "after"])
+    closed = []
+    real_close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig=None: (closed.append(fig), real_close(fig)))
+    counts = []
+    for frame in (df, df.assign(inconsistent_after=0.0)):
+        path = mr.residual_figure(frame, ["before", "after"], "x4", tmp_path / "fig.png")
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        counts.append(sum(len(ax.lines) for ax in closed[-1].axes))
+    assert counts[0] == counts[1] + 2
+
+
+def test_edem_calibrated_set_before_and_after(tmp_path):
+    """transferKK folders (make transfer) in both presets give the calibrated angle against the experiment;
+    a set run in one preset only, or failed in one, is left out."""
+    d = make_study(tmp_path)
+    params = {"shear_modulus": 5.892e6, "restitution": 0.5105, "static_friction": 0.4412,
+              "rolling_friction": 0.114, "interface_energy": 0.05984}
+    write_fake_run(d, 951, 46.10, 4.0, preset="before", folder="transfer01", params=params)
+    write_fake_run(d, 951, 53.30, 4.0, preset="after", folder="transfer01", params=params)
+    write_fake_run(d, 952, 47.00, 4.0, preset="before", folder="transfer02", params=params)
+    write_fake_run(d, 953, 47.00, 4.0, preset="before", folder="transfer03", params=params)
+    write_fake_run(d, 953, None, None, preset="after", folder="transfer03", params=params, status="failed")
+    assert mr.transfer_vs_experiment(d, "before", "nothing_here", 52.6) is None
+    t = mr.transfer_vs_experiment(d, "before", "after", 52.6)
+    assert [s["set"] for s in t["sets"]] == ["transfer01"]
+    s = t["sets"][0]
+    assert s["before_error_deg"] == pytest.approx(46.10 - 52.6) and s["after_error_deg"] == pytest.approx(53.30 - 52.6)
+    assert s["params"]["x3"] == pytest.approx((0.4412 - 0.5) / 0.3)                  # Table 3 coding of mu_s
+    write_fake_run(d, 1, T2.phi[0] - 5, 1.0, preset="before")
+    write_fake_run(d, 1, T2.phi[0] - 1, 1.0, preset="after")
+    df = mr.residual_frame(d, ["before", "after"])
+    md = mr.loop_markdown({"made": "now", "compare": mr.compare(df, "before", "after", 52.6, KEYS),
+                           "transfer_vs_experiment": t}, df)
+    assert "EDEM's calibrated set `transfer01`" in md and "**46.10 -> 53.30 deg**" in md and "-6.50 -> +0.70" in md

@@ -1,0 +1,109 @@
+"""analysis.study.definition: loading, coded<->physical against Table 3, validation errors."""
+import re
+
+import pytest
+
+from analysis.stats.design import orthogonal_alpha
+from analysis.errors import InputError
+from analysis.study.definition import load_study
+from analysis.paths import ROOT as PROJECT_ROOT
+
+STUDY = PROJECT_ROOT / "studies" / "acerola_ccd"
+TOML = (STUDY / "study.toml").read_text()
+# paper Table 3, as printed (levels -1.607, -1, 0, +1, +1.607)
+TABLE3 = {
+    "shear_modulus": ["1.178e6", "3.000e6", "6.000e6", "9.000e6", "1.082e7"],
+    "restitution": ["0.018", "0.200", "0.500", "0.800", "0.982"],
+    "static_friction": ["0.018", "0.200", "0.500", "0.800", "0.982"],
+    "rolling_friction": ["0.004", "0.050", "0.125", "0.200", "0.246"],
+    "interface_energy": ["0.002", "0.024", "0.060", "0.096", "0.118"],
+}
+
+
+def half_unit(printed: str) -> float:
+    """Half a unit in the last printed digit of a decimal like '1.178e6' or '0.004'."""
+    mant, _, exp = printed.partition("e")
+    decimals = len(mant.split(".")[1]) if "." in mant else 0
+    return 0.5 * 10.0 ** (-decimals) * 10.0 ** int(exp or 0)
+
+
+def test_loads_sections():
+    s = load_study(STUDY)
+    assert s.name == "acerola_ccd"
+    assert [f.key for f in s.factors] == ["x1", "x2", "x3", "x4", "x5"]
+    assert [f.name for f in s.factors] == list(TABLE3)
+    assert s.drum["n_particles"] == 627 and s.experiment["dynamic_angle_deg"] == 52.6
+    assert s.material["poisson_ratio"] == 0.25 and s.seed == 20260613
+    assert "drum_length" in s.assumptions and isinstance(s.presets, dict)
+
+
+def test_coded_physical_linear_through_table3():
+    s = load_study(STUDY)
+    a = orthogonal_alpha(16, 28)
+    for f in s.factors:
+        printed = TABLE3[f.name]
+        for c, p in zip((-a, -1.0, 0.0, 1.0, a), printed):
+            assert abs(f.to_physical(c) - float(p)) <= half_unit(p) * (1 + 1e-9), (f.name, c)
+        assert f.to_coded(f.to_physical(0.37)) == pytest.approx(0.37)
+    # Table 3's axial levels were computed with the exact alpha (1.6072), not the printed 1.607:
+    g = s.factor("shear_modulus")
+    assert abs(g.to_physical(-1.607) - 1.178e6) > half_unit("1.178e6")   # 1.179e6
+    assert g.to_physical(-1.607) == pytest.approx(1.179e6)
+    assert s.factor("rolling_friction").to_physical(-1.607) == pytest.approx(0.004475)
+    assert s.factor("interface_energy").to_physical(-1.607) == pytest.approx(0.002148)
+
+
+def write(tmp_path, text):
+    (tmp_path / "study.toml").write_text(text)
+    return tmp_path
+
+
+@pytest.mark.parametrize("old,new,msg", [
+    ('dynamic_angle_deg = 52.6', 'dynamic_angle_deg = "steep"', "not a finite number"),
+    ('n_particles = 627', 'n_particles = 0', "n_particles"),
+    ('speed_rpm = 25.0', 'speed_rpm = 0.0', "speed_rpm"),
+    ('poisson_ratio = 0.25', 'poisson_ratio = 0.5', "poisson_ratio"),
+    ('poisson_ratio = 0.25', 'poisson_ratio = 0.0', "poisson_ratio"),
+    ('levels = [0.018, 0.2, 0.5, 0.8, 0.982]\n[factors.x3]', 'levels = [0.018, 0.2, 0.5, 0.8, 1.1]\n[factors.x3]', "restitution"),
+    ('levels = [0.018, 0.2, 0.5, 0.8, 0.982]\n[factors.x4]', 'levels = [-0.1, 0.2, 0.5, 0.8, 0.982]\n[factors.x4]', "static_friction"),
+    ('levels = [1.178e6, 3.0e6, 6.0e6, 9.0e6, 1.082e7]', 'levels = [-1.0e6, 3.0e6, 6.0e6, 9.0e6, 1.082e7]', "shear_modulus"),
+    ('levels = [0.002, 0.024, 0.06, 0.096, 0.118]', 'levels = [-0.002, 0.024, 0.06, 0.096, 0.118]', "interface_energy"),
+    ('levels = [0.004, 0.05, 0.125, 0.2, 0.246]', 'levels = [0.004, 0.05, 0.125, 0.1, 0.246]', "not increasing"),
+    ('levels = [0.004, 0.05, 0.125, 0.2, 0.246]', 'levels = [0.004, 0.05, "x", 0.2, 0.246]', "not a finite number"),
+    ('diameter = 0.1 ', 'diameter = 0.1\nlength = 0.1 ', "unknown key 'length'"),
+    ('real_density = 1344.85', 'density = 1344.85', "missing key 'real_density'"),
+    ('[seed]\nvalue = 20260613', '[sead]\nvalue = 20260613', "missing key 'seed'"),
+    ('removed_runs = [21]', 'removed_runs = ["21"]', "removed_runs = ['21'] must be a list of run ids"),
+    ('best_runs = [16, 20, 25]', 'best_runs = [16, 0]', "best_runs = [16, 0] must be a list of run ids"),
+    ('dominant_factors = ["x3", "x4"]', 'dominant_factors = ["x3", "x9"]', "dominant_factors = ['x3', 'x9']"),
+    ('removed_runs = [21]', 'removed_run = [21]', "[paper] unknown key 'removed_run'"),
+])
+def test_validation_errors(tmp_path, old, new, msg):
+    assert old in TOML, old
+    d = write(tmp_path, TOML.replace(old, new, 1))
+    with pytest.raises(InputError, match=re.escape(msg)) as e:
+        load_study(d)
+    assert "\n" not in str(e.value) and "study.toml" in str(e.value)
+
+
+def test_presets_exposed(tmp_path):
+    d = write(tmp_path, TOML + '\n[presets.test_extra]\nn_particles = 100\nt_end = 0.5\n')
+    s = load_study(d)
+    assert s.presets["test_extra"] == {"n_particles": 100, "t_end": 0.5}
+    d = write(tmp_path, TOML + '\n[presets]\nbad = 3\n')
+    with pytest.raises(InputError, match="presets"):
+        load_study(d)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(InputError, match="no such study"):
+        load_study(tmp_path)
+
+
+def test_paper_section_is_study_data(tmp_path):
+    """The paper's own statements about its analysis come from [paper]; a study without it claims none."""
+    s = load_study(STUDY)
+    assert s.paper == {"removed_runs": [21], "best_runs": [16, 20, 25], "dominant_factors": ["x3", "x4"]}
+    start, end = TOML.index("[paper]"), TOML.index("# ---- Named assumptions")
+    bare = load_study(write(tmp_path, TOML[:start] + TOML[end:]))
+    assert bare.paper == {"removed_runs": [], "best_runs": [], "dominant_factors": []}

@@ -1,0 +1,78 @@
+"""Run presets: defaults filled from the study, bad values refused with one line (analysis.study.presets)."""
+import shutil
+
+import pytest
+
+from analysis.errors import InputError
+from analysis.study.presets import load_template, preset_settings, validate_params
+from analysis.study.definition import load_study
+
+STUDY = "studies/acerola_ccd"
+
+
+def test_paper_preset_takes_the_drum_from_the_study():
+    s = preset_settings(load_study(STUDY), "paper")
+    assert s["n_particles"] == 627 and s["drum_diameter"] == 0.1 and s["speed_rpm"] == 25.0
+    assert s["drum_length"] == 0.1 and s["dt_fraction"] == 0.2
+    assert s["restitution_convention"] == "exact"
+
+
+def _study_with(tmp_path, extra):
+    d = tmp_path / "s"
+    shutil.copytree(STUDY, d, ignore=shutil.ignore_patterns("runs", "results", "report"))
+    with open(d / "study.toml", "a") as f:
+        f.write("\n[presets.bad]\n" + extra + "\n")
+    return load_study(d)
+
+
+@pytest.mark.parametrize("extra, msg", [
+    ("n_particles = 0", "n_particles = 0 must be a number > 0"),
+    ("speed_rpm = -3", "speed_rpm = -3"),
+    ("dt_fraction = 0.9", "unstable"),
+    ("restitution_convention = 'edem'", "allowed: 'exact', 'paper', 'yade'"),
+    ("rolling_lever = 'centroid'", "allowed: 'sphere', 'particle'"),
+    ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
+    ("object_rolling_every = 0", "object_rolling_every = 0 must be an integer >= 1"),
+    ("rolling_model = 'object'\nrolling_lever = 'particle'", "each contact's own lever"),
+    ("object_rolling_demand_every = 0\nobject_rolling_every = 1", "object_rolling_demand_every = 0 must be an integer >= 1"),
+    ("object_rolling_demand_every = 10", "needs object_rolling_every = 1"),
+    ("wall_friction = -0.1", "outside the allowed range"),
+    ("colour = 3", "unknown key 'colour'"),
+    ("sample_interval = 'fast'", "sample_interval = 'fast' must be a number"),
+    ("measure_min_time = 4.0\nmeasure_max_time = 2.0", "measure_min_time 4.0 > measure_max_time 2.0"),
+])
+def test_bad_preset_values_are_refused(tmp_path, extra, msg):
+    with pytest.raises(InputError, match=msg.replace("(", r"\(").replace(")", r"\)").replace("'", "'")):
+        preset_settings(_study_with(tmp_path, extra), "bad")
+
+
+def test_unknown_preset_and_bad_parameters():
+    with pytest.raises(InputError, match="no preset 'nope'"):
+        preset_settings(load_study(STUDY), "nope")
+    ok = dict(shear_modulus=6e6, restitution=0.5, static_friction=0.5, rolling_friction=0.1,
+              interface_energy=0.06, poisson_ratio=0.25)
+    validate_params(ok)
+    for k, v in [("restitution", 1.2), ("restitution", 0.0), ("static_friction", -0.1), ("shear_modulus", 0.0),
+                 ("poisson_ratio", 0.5), ("interface_energy", -1.0), ("rolling_friction", float("nan"))]:
+        with pytest.raises(InputError, match=k):
+            validate_params({**ok, k: v})
+    with pytest.raises(InputError, match="missing parameter 'poisson_ratio'"):
+        validate_params({k: v for k, v in ok.items() if k != "poisson_ratio"})
+
+
+def test_template_checks(tmp_path):
+    t = load_template(f"{STUDY}/clump_template.json")
+    assert len(t["spheres"]) == 12 and t["mass"] > 0
+    bad = tmp_path / "t.json"
+    bad.write_text('{"spheres": [[0, 0, 0, -1]], "mass": 1, "principal_inertia": [1, 1, 1]}')
+    with pytest.raises(InputError, match="r>0"):
+        load_template(str(bad))
+    bad.write_text("{not json")
+    with pytest.raises(InputError, match="not valid JSON"):
+        load_template(str(bad))
+
+
+def test_the_corrected_model_preset_applies_eq7_every_step():
+    s = preset_settings(load_study(STUDY), "paper_eq7")
+    assert (s["rolling_model"], s["object_rolling_every"], s["object_rolling_demand_every"]) == ("object", 1, 10)
+    assert preset_settings(load_study(STUDY), "paper_object_rolling")["object_rolling_demand_every"] is None

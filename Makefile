@@ -22,7 +22,7 @@ help:
 	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
 	@echo "make ccd-dry                               print the sbatch scripts SCHEDULER=slurm would submit"
 	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
-	@echo "make confirm [SETS=1]                      simulate the set(s) calibrated on the preset's own surface"
+	@echo "make confirm [SETS=1] [REPLICATES=1]       simulate the set(s) calibrated on the preset's own surface"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
@@ -73,17 +73,18 @@ ccd-dry:
 ccd-status:
 	$(PYTHON) -m analysis ccd $(CCD_ARGS) --status
 
-# make confirm [STUDY=...] [PRESET=...] [SETS=1]: simulate the calibrated set(s) of the preset's surface again
+# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1
+REPLICATES ?= 1
 .PHONY: confirm
 confirm: setup
-	$(PYTHON) -m analysis confirm --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
+	$(PYTHON) -m analysis confirm --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) --threads $(THREADS)
 
 # make transfer [PRESET=...] [SETS=1]: simulate the set(s) calibrated on the paper's own Table 2 (EDEM's
 # calibration carried into YADE; needs no YADE CCD), into runs/<preset>/transferKK
 .PHONY: transfer
 transfer: setup
-	$(PYTHON) -m analysis confirm --surface table2 --study $(STUDY) --preset $(PRESET) --sets $(SETS) --jobs $(JOBS) --threads $(THREADS)
+	$(PYTHON) -m analysis confirm --surface table2 --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) --threads $(THREADS)
 
 # make vtk RUN=studies/acerola_ccd/runs/paper_eq7/run24 [OUT=dir] [PHASE=measure|all] [EVERY=1]: ParaView files of
 # a finished run's frames (YADE's VTKRecorder, compressed XML, + .pvd collections) in OUT (default

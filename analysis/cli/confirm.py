@@ -10,6 +10,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study", required=True, help="study folder (holds study.toml)")
     p.add_argument("--preset", default="paper", help="preset whose finished runs give the surface")
     p.add_argument("--sets", type=int, default=1, help="how many calibrated sets (nearest the centre first)")
+    p.add_argument("--replicates", type=int, default=1, help="runs of each set, one seed (fill) each: folders "
+                   "confirmKK, confirmKKr02, ... (the report gives their mean and its standard error)")
     p.add_argument("--jobs", type=int, default=1, help="simultaneous YADE jobs")
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job")
     p.add_argument("--new", action="store_true", help="recompute the sets from the current surface")
@@ -20,4 +22,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
-                             new=args.new, report=not args.no_report, source=args.surface)
+                             new=args.new, report=not args.no_report, source=args.surface,
+                             replicates=args.replicates)

@@ -585,6 +585,21 @@ def _confirm_rows(c: Context, conf: pd.DataFrame, fit) -> list[list[str]]:
     return rows
 
 
+def _replicate_lines(c: Context, conf: pd.DataFrame) -> list[str]:
+    """The mean of each set's replicates (confirmKK, confirmKKr02, ...) and its standard error, when a set
+    has more than one run."""
+    means = results.replicate_means(conf)
+    means = means[means["n"] > 1]
+    if not len(means):
+        return []
+    rows = [[f"set {int(m.set)}", str(int(m.n)), f"{m.phi_mean:.2f}", f"{m.phi_se:.2f}",
+             f"{m.phi_mean - c.target:+.2f}", f"{m.run_se_mean:.2f}"] for m in means.itertuples()]
+    return ["Replicates of a set differ only in seed (fill and sampling): their mean, and the standard error "
+            "of that mean from their spread (sd / sqrt(n)); the last column is the runs' own mean SE.", ""] + \
+        md_table(["set", "runs", "mean phi [deg]", "SE of mean [deg]", f"mean - {c.target:g}", "mean run SE [deg]"],
+                 rows, "lrrrrr") + [""]
+
+
 def section_confirmation(c: Context) -> list[str]:
     conf = results.confirmation_runs(c.study.directory, c.preset, c.target)
     heads = ["run", "status", "YADE phi [deg]", f"phi - {c.target:g}", "surface prediction [95 % PI]", "in PI",
@@ -595,6 +610,7 @@ def section_confirmation(c: Context) -> list[str]:
                   "A calibrated set above is a prediction of the surface, not yet a checked result.", ""]
     else:
         lines += md_table(heads, _confirm_rows(c, conf, c.surface.fit), "lllrlcl") + [""]
+        lines += _replicate_lines(c, conf)
     tr = results.confirmation_runs(c.study.directory, c.preset, c.target, prefix="transfer")
     if len(tr):
         lines += ["### EDEM's calibration carried into YADE (`make transfer`)", "",

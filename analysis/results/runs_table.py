@@ -192,23 +192,27 @@ def fit_exclusions(df: pd.DataFrame) -> dict[int, str]:
 
 def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None = None,
                       prefix: str = "confirm") -> pd.DataFrame:
-    """``<prefix>NN/`` run folders of ``preset`` (confirm or transfer): description, coded + physical params, angle."""
+    """``<prefix>NN[rRR]/`` run folders of ``preset`` (confirm or transfer; rRR: replicate RR >= 2 of set NN, its
+    own seed): folder, set, replicate, description, coded + physical params, angle."""
     if prefix not in CONFIRM_PREFIXES:
         raise ValueError(f"prefix {prefix!r}: one of {CONFIRM_PREFIXES}")
-    pattern = re.compile(rf"^{prefix}(\d+)$")
+    pattern = re.compile(rf"^{prefix}(\d+)(?:r(\d+))?$")
     study = load_study(study_dir)
     phi_exp = float(study.experiment["dynamic_angle_deg"]) if phi_exp is None else float(phi_exp)
     base = study.directory / "runs" / preset
     rows = []
     for name in sorted(os.listdir(base)) if base.is_dir() else []:
-        if not pattern.match(name) or not (base / name).is_dir():
+        m = pattern.match(name)
+        if not m or not (base / name).is_dir():
             continue
+        which = {"set": int(m.group(1)), "replicate": int(m.group(2) or 1)}
         s = run_files.read_summary(str(base / name))
         if s is None:
-            rows.append({"folder": name, "description": name, **_empty_row(_missing_reason(str(base / name)))})
+            rows.append({"folder": name, **which, "description": name,
+                         **_empty_row(_missing_reason(str(base / name)))})
             continue
         params = s.get("params") or {}
-        row = {"folder": name, "description": str(s.get("description") or name), **summary_row(s, phi_exp)}
+        row = {"folder": name, **which, "description": str(s.get("description") or name), **summary_row(s, phi_exp)}
         row.update({f.name: _num(params.get(f.name)) for f in study.factors})
         rows.append(row)
     df = pd.DataFrame(rows)
@@ -234,3 +238,21 @@ def write_results(df: pd.DataFrame, path: str | Path) -> Path:
 def default_results_path(study_dir: str | Path, preset: str) -> Path:
     """<study>/results/<preset>/results.csv"""
     return load_study(study_dir).directory / "results" / preset / "results.csv"
+
+
+def replicate_means(conf: pd.DataFrame) -> pd.DataFrame:
+    """One row per confirmation set with a measured angle: n replicates, mean phi [deg], the standard error of
+    that mean from the replicates' spread (sd / sqrt(n), n >= 2; NaN for one run) and the mean of the runs'
+    own SEs (their measuring-phase noise alone). Replicates differ in seed, hence fill: their spread holds
+    fill-to-fill and time-sampling variation together."""
+    cols = ["set", "n", "phi_mean", "phi_se", "run_se_mean"]
+    if not len(conf):
+        return pd.DataFrame(columns=cols)
+    ok = conf[np.isfinite(conf["phi"].astype(float))]
+    rows = []
+    for k, g in ok.groupby("set"):
+        phi = g["phi"].astype(float).to_numpy()
+        se = float(np.std(phi, ddof=1) / math.sqrt(len(phi))) if len(phi) > 1 else float("nan")
+        rows.append({"set": int(k), "n": len(phi), "phi_mean": float(phi.mean()), "phi_se": se,
+                     "run_se_mean": float(g["phi_se"].astype(float).mean()) if "phi_se" in g else float("nan")})
+    return pd.DataFrame(rows, columns=cols)

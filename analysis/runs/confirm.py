@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -29,8 +28,9 @@ import pandas as pd
 
 from analysis.study import run_files
 from analysis.errors import InputError
-from analysis.paths import DRUM, LAUNCHER, ROOT
-from analysis.study.jobtable import PARAM_COLUMNS, number_cell, quote_name, read_jobtable, write_jobtable
+from analysis.paths import LAUNCHER
+from analysis.runs.batch_runner import PipelineLock, folder_states, run_batch, stop_leftover_jobs
+from analysis.study.jobtable import PARAM_COLUMNS, number_cell, quote_name
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -72,25 +72,36 @@ def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 10
     return sets, meta
 
 
+REPLICATE_RUN_STEP = 1000     # replicate r of set k: run id base + k + 1000 (r - 1), so its own seed and fill
+
+
+def replicate_name(prefix: str, k: int, r: int) -> str:
+    """Folder of replicate ``r`` (1-based) of set ``k``: confirm01, confirm01r02, ... (r = 1 keeps the old name)."""
+    return f"{prefix}{k:02d}" if r == 1 else f"{prefix}{k:02d}r{r:02d}"
+
+
 def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: int,
-             source: str = "preset") -> list[dict[str, str]]:
-    """Job-table rows of the sets: description confirmKK (transferKK), run 900 (950) + k, physical values, out."""
+             source: str = "preset", replicates: int = 1) -> list[dict[str, str]]:
+    """Job-table rows of the sets: description confirmKK[rRR] (transfer...), run 900 (950) + k (+ 1000 (r - 1)),
+    physical values, out. Replicates differ only in run id, hence seed, hence fill."""
     from analysis.study.definition import check_range
     prefix, base = check_source(source)
     rows = []
     ref = os.path.relpath(study_dir)
-    for k, r in enumerate(sets.itertuples(index=False), start=1):
-        name = f"{prefix}{k:02d}"
-        row = {"description": name, "run": number_cell(base + k, f"{name} column 'run'")}
-        for col in PARAM_COLUMNS:
-            v = float(study.material["poisson_ratio"]) if col == "poisson_ratio" else float(getattr(r, col))
-            check_range(f"{name} column '{col}'", col, v)
-            row[col] = number_cell(v, f"{name} column '{col}'")
-        row["preset"] = quote_name(preset, "preset")
-        row["study"] = quote_name(ref, "study path")
-        row["out"] = quote_name(os.path.join(ref, "runs", preset, name), "out folder")
-        row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")
-        rows.append(row)
+    for r in range(1, replicates + 1):
+        for k, s in enumerate(sets.itertuples(index=False), start=1):
+            name = replicate_name(prefix, k, r)
+            run = base + k + REPLICATE_RUN_STEP * (r - 1)
+            row = {"description": name, "run": number_cell(run, f"{name} column 'run'")}
+            for col in PARAM_COLUMNS:
+                v = float(study.material["poisson_ratio"]) if col == "poisson_ratio" else float(getattr(s, col))
+                check_range(f"{name} column '{col}'", col, v)
+                row[col] = number_cell(v, f"{name} column '{col}'")
+            row["preset"] = quote_name(preset, "preset")
+            row["study"] = quote_name(ref, "study path")
+            row["out"] = quote_name(os.path.join(ref, "runs", preset, name), "out folder")
+            row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")
+            rows.append(row)
     return rows
 
 
@@ -115,79 +126,47 @@ def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, sour
 
 def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 1, threads: int = 1,
                       new: bool = False, report: bool = True, poll_s: float = 30.0, out=None,
-                      source: str = "preset") -> int:
-    """Plan (or reuse) the sets, run the unfinished ones, rewrite the report; 0 ok, 1 a run failed."""
+                      source: str = "preset", replicates: int = 1, launcher=LAUNCHER) -> int:
+    """Plan (or reuse) the sets, run the unfinished ones (each ``replicates`` times, one seed each) through
+    the batch runner of ``make ccd`` (analysis.runs.batch_runner: the preset's lock, signals, process group),
+    rewrite the report; 0 ok, 1 a run failed. ``launcher``: the job executable (tests pass a stand-in)."""
     out = sys.stdout if out is None else out
     from analysis.study.presets import preset_settings
     from analysis.study.definition import load_study
-    for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads)):
+    for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads), ("--replicates", replicates)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InputError(f"{flag} {v!r}: must be an integer >= 1")
     prefix, _ = check_source(source)
     study = load_study(study_dir)
     preset_settings(study, preset)
-    plan = _load_or_make_plan(study_dir, preset, n_sets, new, source)
-    sets = pd.DataFrame(plan["sets"][:n_sets])
     runs_dir = Path(study_dir) / "runs" / preset
-    rows = job_rows(study, sets, study_dir, preset, threads, source)
-    table = runs_dir / f"{prefix}.table"
-    write_jobtable(table, rows)
-    parsed = read_jobtable(table)
-    logs = runs_dir / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
-    todo = [(r, row) for r, row in zip(sets.itertuples(index=False), parsed)
-            if not run_files.is_complete(str(runs_dir / r.name))]
-    print(f"[confirm] preset {preset}: {len(sets)} set(s) calibrated on the surface {plan.get('surface', '')}, "
-          f"{len(sets) - len(todo)} already run, {len(todo)} to run", file=out, flush=True)
-    for r in sets.itertuples(index=False):
-        print(f"[confirm] {r.name}: surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] at "
-              + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    running: list[tuple[str, subprocess.Popen]] = []
-    queue = list(todo)
-    while queue or running:
-        while queue and len(running) < jobs:
-            r, row = queue.pop(0)
-            log = open(logs / f"{r.name}.log", "w", encoding="utf-8")
-            cmd = [sys.executable, str(LAUNCHER), f"--threads={threads}", "-x", str(DRUM)]
-            proc = subprocess.Popen(cmd, env=dict(env, YADE_BATCH=f"{table}:{row['_line']}"), stdout=log,
-                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=os.getcwd())
-            log.close()
-            running.append((r.name, proc))
-        time.sleep(min(poll_s, 1.0) if not running else 0.2)
-        for name, proc in list(running):
-            if proc.poll() is not None:
-                running.remove((name, proc))
-                print(f"[confirm] {name}: job ended with status {proc.returncode}", file=out, flush=True)
-        _print_progress(runs_dir, [n for n, _ in running], out, poll_s)
+    with PipelineLock(str(runs_dir)):
+        stop_leftover_jobs(str(runs_dir), out, label="confirm")
+        plan = _load_or_make_plan(study_dir, preset, n_sets, new, source)
+        sets = pd.DataFrame(plan["sets"][:n_sets])
+        rows = job_rows(study, sets, study_dir, preset, threads, source, replicates)
+        folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
+        todo = [row for row, (_, folder) in zip(rows, folders) if not run_files.is_complete(folder)]
+        print(f"[confirm] preset {preset}: {len(sets)} set(s) x {replicates} replicate(s) calibrated on the surface "
+              f"{plan.get('surface', '')}, {len(rows) - len(todo)} already run, {len(todo)} to run",
+              file=out, flush=True)
+        for k, r in enumerate(sets.itertuples(index=False), start=1):
+            print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "
+                  "at " + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
+        if todo:
+            run_batch(str(runs_dir), f"{prefix}.table", todo, lambda: folder_states(folders), jobs, threads,
+                      poll_s, out, label="confirm", launcher=launcher)
     failed = []
-    for r in sets.itertuples(index=False):
-        s = run_files.read_summary(str(runs_dir / r.name))
+    for row in rows:
+        name = row["description"]
+        s = run_files.read_summary(str(runs_dir / name))
         if s is None or s.get("status") == "failed":
-            failed.append(r.name)
-            print(f"[confirm] {r.name} FAILED: see {logs / (r.name + '.log')}", file=out, flush=True)
+            failed.append(name)
+            print(f"[confirm] {name} FAILED: see {runs_dir / 'logs' / (name + '.log')}", file=out, flush=True)
         else:
             phi = (s.get("angle") or {}).get("mean_deg")
-            print(f"[confirm] {r.name}: YADE {phi:.2f} deg (surface {r.pred:.2f}, experiment "
-                  f"{plan['target_deg']:g})", file=out, flush=True)
+            print(f"[confirm] {name}: YADE {phi:.2f} deg (experiment {plan['target_deg']:g})", file=out, flush=True)
     if report:
         from analysis.report.document import write_report
         print(f"[confirm] report: {write_report(study_dir, preset)}", file=out, flush=True)
     return 1 if failed else 0
-
-
-_last_print = [0.0]
-
-
-def _print_progress(runs_dir: Path, names: list[str], out, every_s: float) -> None:
-    if not names or time.time() - _last_print[0] < every_s:
-        return
-    _last_print[0] = time.time()
-    for n in names:
-        try:
-            p = json.loads((runs_dir / f"{n}.partial" / "progress.json").read_text(encoding="utf-8"))
-            print(f"[confirm] {n}: {p['phase']} t = {p['time']:.2f} of <= {p['target_time']:.2f} s simulated, "
-                  f"{p['wall_s'] / 60:.1f} min wall", file=out, flush=True)
-        except (OSError, ValueError, KeyError):
-            pass

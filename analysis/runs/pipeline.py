@@ -6,158 +6,36 @@ loopback) with the safe launcher yade_scripts/yade_job.py, J jobs x T threads ->
 (runs done/total, each running job's simulated time against its target, ETA) -> check every run's
 own summary (yade-batch exits 0 even when a job fails) -> collect the results CSV -> report.
 
-A study/preset is locked while a pipeline runs on it (flock on ``runs/<preset>/.pipeline.lock``),
-and each run locks its own folder, so a second ``make ccd`` never runs a job twice.
-
-Processes: yade-batch and its jobs run in their own process group, whose id is written to
-``runs/<preset>/.batch.pgid``. The pipeline takes the group down with it: on SIGTERM/SIGINT/SIGHUP,
-when its parent (``make``) dies (PR_SET_PDEATHSIG), and yade-batch dies with the pipeline even
-under ``kill -9`` (PR_SET_PDEATHSIG=SIGKILL). Jobs orphaned by a killed yade-batch are waited for
-(they finish their run); jobs orphaned by a ``kill -9`` of the pipeline itself are stopped by the
-next pipeline (from ``.batch.pgid``) before it starts anything, so no run is ever computed twice.
+Locks, process groups, signals and progress: analysis.runs.batch_runner, the runner ``make confirm`` and
+``make transfer`` use too.
 Finished runs are checked file by file (analysis.study.run_check); a damaged or stale one is moved
 aside to ``runNN.bad-<time>/`` and computed again, never used.
 """
 from __future__ import annotations
 
-import ctypes
-import fcntl
 import math
 import os
 import re
-import signal
-import subprocess
 import sys
 import time
-from dataclasses import dataclass
 
-from analysis.study import run_check
-
-from analysis.study import run_files
-from analysis.stats.design import design_from_study
 from analysis.errors import InputError
-from analysis.paths import BATCH, DRUM, LAUNCHER, ROOT
-from analysis.study.jobtable import read_jobtable, jobtable_rows, write_jobtable
-from analysis.study.presets import preset_settings, run_folder
+from analysis.paths import ROOT
+from analysis.runs.batch_runner import PipelineLock, RunState, folder_states, run_batch, stop_leftover_jobs
+from analysis.stats.design import design_from_study
+from analysis.study import run_check, run_files
 from analysis.study.definition import load_study
+from analysis.study.jobtable import jobtable_rows
+from analysis.study.presets import preset_settings, run_folder
 
-
-
-@dataclass
-class RunState:
-    run: int
-    folder: str
-    status: str            # 'done' | 'running' | 'pending'
-    progress: dict | None = None
-    summary: dict | None = None
 
 
 def run_states(study_dir: str, preset: str, runs: list[int], verify: bool = False) -> list[RunState]:
-    """Where each run stands, from its folder alone (``verify``: check every file, analysis.study.run_check)."""
-    out = []
-    for r in runs:
-        folder = run_folder(study_dir, preset, r)
-        summ = run_files.read_summary(folder)
-        if summ is not None and (not verify or run_check.check_run(folder, summ) is None):
-            out.append(RunState(r, folder, "done", summary=summ))
-            continue
-        prog = None
-        try:
-            import json
-            with open(os.path.join(folder + ".partial", "progress.json"), encoding="utf-8") as f:
-                prog = json.load(f)
-        except (OSError, ValueError):
-            pass
-        # a .partial folder with progress is 'running' only while its job holds the run's flock; otherwise the
-        # job was interrupted and the run waits (pending); its next job resumes it from its last checkpoint
-        # (yade_scripts/drum_run.py), or starts it over when there is none
-        live = prog is not None and run_lock_held(folder)
-        out.append(RunState(r, folder, "running" if live else "pending", progress=prog if live else None))
-    return out
-
-
-def run_lock_held(folder: str) -> bool:
-    """True when a process holds the run's ``<folder>.lock`` flock (yade_scripts/drum_run.py takes it).
-
-    Read from /proc/locks, without touching the lock: a probe that took it, even briefly, could make a
-    starting job see the run as taken."""
-    try:
-        st = os.stat(folder + ".lock")
-        key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
-        with open("/proc/locks", encoding="ascii") as f:
-            rows = [line.split() for line in f]
-    except OSError:
-        return False
-    for row in rows:
-        fields = [x for x in row if x.count(":") == 2]     # the maj:min:inode field
-        if "FLOCK" in row and fields and fields[0] == key:
-            return True
-    return False
-
-
-def format_progress(states: list[RunState], t_start: float, jobs: int, done_at_start: int) -> str:
-    """One progress block: runs done/total, running jobs' simulated time, ETA."""
-    done = [s for s in states if s.status == "done"]
-    running = [s for s in states if s.status == "running"]
-    pending = [s for s in states if s.status == "pending"]
-    lines = [f"[ccd] {time.strftime('%H:%M:%S')} runs done {len(done)}/{len(states)}, running {len(running)}, "
-             f"pending {len(pending)}"]
-    rates = []
-    for s in running:
-        p = s.progress
-        frac = min(1.0, p["time"] / p["target_time"]) if p.get("target_time") else 0.0
-        lines.append(f"    run{s.run:02d}: {p['phase']:<8} t = {p['time']:.2f} of <= {p['target_time']:.2f} s simulated, "
-                     f"{p['wall_s'] / 60:.1f} min wall")
-        if p["time"] > 0.05:
-            rates.append(p["wall_s"] / max(frac, 1e-3))
-    new_done = [s for s in done if s.summary and s.summary.get("wall_time_s") and
-                s.summary.get("date", "") >= time.strftime("%Y-%m-%d", time.localtime(t_start))]
-    per_run = None
-    if len(done) > done_at_start and new_done:
-        per_run = sum(s.summary["wall_time_s"] for s in new_done) / len(new_done)
-    elif rates:
-        per_run = sum(rates) / len(rates)
-    if per_run:
-        remaining = len(pending) * per_run
-        for s in running:
-            p = s.progress
-            frac = min(1.0, p["time"] / p["target_time"]) if p.get("target_time") else 0.0
-            remaining += max(0.0, per_run * (1 - frac))
-        lines.append(f"    ETA ~{remaining / max(1, jobs) / 60:.0f} min (about {per_run / 60:.1f} min per run, "
-                     f"{jobs} jobs at a time; runs stop early when steady)")
-    return "\n".join(lines)
-
-
-class PipelineLock:
-    """Exclusive flock on ``<runs>/.pipeline.lock``; released when the process ends, however it ends."""
-
-    def __init__(self, runs_dir: str):
-        os.makedirs(runs_dir, exist_ok=True)
-        self.path = os.path.join(runs_dir, ".pipeline.lock")
-        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-
-    def __enter__(self):
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise InputError(f"{self.path}: another 'make ccd' is running on this study and preset") from None
-        return self
-
-    def __exit__(self, *exc):
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        os.close(self.fd)
+    """Where each design run stands, from its folder alone (analysis.runs.batch_runner.folder_states)."""
+    return folder_states([(r, run_folder(study_dir, preset, r)) for r in runs], verify=verify)
 
 
 SAFE_PATH_RE = re.compile(r"^[A-Za-z0-9_./+-]+$")
-PR_SET_PDEATHSIG = 1
-
-
-def _prctl_pdeathsig(sig: int) -> None:
-    """Ask Linux to send ``sig`` to this process when its parent dies (0 clears it)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
 
 
 def _check_shell_safe(what: str, path: str) -> None:
@@ -207,7 +85,8 @@ def run_ccd(study_dir: str, preset: str, jobs: int = 2, threads: int = 1, poll_s
             centre = {int(r) for r in design.loc[(design[[f"x{i + 1}" for i in range(len(study.factors))]] == 0)
                                                  .all(axis=1), "run"]}
             todo_rows = sorted((r for r in rows if int(r["run"]) in todo), key=lambda r: int(r["run"]) not in centre)
-            rc = _run_batch(study_dir, preset, todo_rows, all_runs, jobs, threads, runs_dir, poll_s, done0, out)
+            rc = run_batch(runs_dir, "jobs.table", todo_rows, lambda: run_states(study_dir, preset, all_runs),
+                           jobs, threads, poll_s, out)
             if rc not in (0, None):
                 print(f"[ccd] yade-batch exited with status {rc}", file=out, flush=True)
         return finish_ccd(study_dir, preset, all_runs, report, out)
@@ -294,139 +173,6 @@ def set_aside_bad_runs(study, study_dir: str, preset: str, design, runs: list[in
         print(f"[ccd] run{r:02d}: {why}; moved to {os.path.basename(dest)}/, it will be computed again",
               file=out, flush=True)
     return moved
-
-
-def group_members(pgid: int) -> list[int]:
-    """Live (non-zombie) processes of process group ``pgid``, from /proc."""
-    pids = []
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
-        try:
-            with open(f"/proc/{d}/stat", encoding="utf-8", errors="replace") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-        except (OSError, IndexError):
-            continue
-        if fields[0] != "Z" and int(fields[2]) == pgid:
-            pids.append(int(d))
-    return pids
-
-
-def _ours(pid: int) -> bool:
-    """True if ``pid``'s command line is yade-batch (batch.py) or one of our jobs (launcher, drum.py)."""
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            cmd = f.read().replace(b"\0", b" ").decode("utf-8", "replace")
-    except OSError:
-        return False
-    return any(str(p) in cmd for p in (BATCH, LAUNCHER, DRUM))
-
-
-def stop_group(pgid: int, grace_s: float = 3.0) -> int:
-    """SIGTERM, then SIGKILL, the pipeline-started processes of group ``pgid``; how many there were."""
-    victims = [p for p in group_members(pgid) if _ours(p)]
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        for p in victims:
-            try:
-                os.kill(p, sig)
-            except ProcessLookupError:
-                pass
-        t_end = time.time() + grace_s
-        while time.time() < t_end and [p for p in group_members(pgid) if p in victims]:
-            time.sleep(0.05)
-            _reap()
-        if not [p for p in group_members(pgid) if p in victims]:
-            break
-    return len(victims)
-
-
-def _reap() -> None:
-    """Collect exited children (yade-batch) so they do not linger as zombies."""
-    try:
-        while os.waitpid(-1, os.WNOHANG)[0] > 0:
-            pass
-    except ChildProcessError:
-        pass
-
-
-def stop_leftover_jobs(runs_dir: str, out) -> None:
-    """Stop the jobs of an earlier pipeline that was killed (``.batch.pgid``), before starting any."""
-    path = os.path.join(runs_dir, ".batch.pgid")
-    try:
-        pgid = int(open(path, encoding="utf-8").read().split()[0])
-    except (OSError, ValueError, IndexError):
-        return
-    n = stop_group(pgid)
-    if n:
-        print(f"[ccd] stopped {n} leftover process(es) of an interrupted pipeline (process group {pgid}); "
-              f"their runs start again", file=out, flush=True)
-    os.unlink(path)
-
-
-def _run_batch(study_dir, preset, rows, all_runs, jobs, threads, runs_dir, poll_s, done0, out) -> int:
-    table = os.path.join(runs_dir, "jobs.table")
-    logs = os.path.join(runs_dir, "logs")
-    os.makedirs(logs, exist_ok=True)
-    write_jobtable(table, rows)
-    read_jobtable(table)                     # the launcher refuses anything else; fail here, early
-    cmd = [sys.executable, str(BATCH), "--jobs", str(jobs * threads), "--job-threads", str(threads),
-           "--executable", str(LAUNCHER), "--log", os.path.join(logs, "@.log"),
-           "--global-log", os.path.join(logs, "yade-batch.log"), "--plot-update", "0",
-           "--disable-pynotify", table, str(DRUM)]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-
-    def child_setup() -> None:               # in the child, before exec: own group, dies with us
-        os.setsid()
-        _prctl_pdeathsig(signal.SIGKILL)
-
-    t0 = time.time()
-    ppid = os.getppid()
-    _prctl_pdeathsig(signal.SIGTERM)         # `make` killed -> we get SIGTERM -> handler below
-    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, cwd=os.getcwd(), preexec_fn=child_setup)
-    pgid = proc.pid
-    pgid_file = os.path.join(runs_dir, ".batch.pgid")
-    with open(pgid_file, "w", encoding="utf-8") as f:
-        f.write(f"{pgid}\n")
-
-    def on_signal(signum, frame):
-        stop_group(pgid)
-        print(f"[ccd] {signal.Signals(signum).name}: stopped yade-batch and its jobs; "
-              f"run 'make ccd' again to resume (finished runs are kept)", file=out, flush=True)
-        raise SystemExit(128 + signum)
-
-    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
-    try:
-        if os.getppid() != ppid:             # parent died before PDEATHSIG was armed
-            os.kill(os.getpid(), signal.SIGTERM)
-        last = ""
-        while True:
-            try:
-                rc = proc.wait(timeout=poll_s)
-                break
-            except subprocess.TimeoutExpired:
-                pass
-            msg = format_progress(run_states(study_dir, preset, all_runs), t0, jobs, done0)
-            if msg != last:
-                print(msg, file=out, flush=True)
-                last = msg
-        orphans = [p for p in group_members(pgid) if _ours(p)]
-        if orphans:                          # yade-batch was killed: its running jobs finish their runs
-            print(f"[ccd] yade-batch ended (status {rc}) with {len(orphans)} job process(es) still running; "
-                  f"waiting for them", file=out, flush=True)
-            while [p for p in group_members(pgid) if _ours(p)]:
-                time.sleep(min(poll_s, 0.5))
-        print(format_progress(run_states(study_dir, preset, all_runs), t0, jobs, done0), file=out, flush=True)
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
-        _prctl_pdeathsig(0)
-        try:
-            os.unlink(pgid_file)
-        except OSError:
-            pass
-    return rc
 
 
 def _last_log_line(runs_dir: str, run: int) -> str:

@@ -39,7 +39,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from string import Template
 
+from analysis.paths import DRUM, LAUNCHER, ROOT
 from analysis.runs import pipeline
+from analysis.runs.batch_runner import PipelineLock
 from analysis.model.contact_params import rayleigh_time
 from analysis.stats.design import design_from_study
 from analysis.errors import InputError
@@ -165,12 +167,12 @@ def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending:
                     or [float(r["shear_modulus"]) for r in rows], threads)
     common = dict(title=f"study {study.name}, preset {preset} ({os.path.abspath(study_dir)})",
                   job_name=_job_name(study, preset), workdir=os.getcwd(), logs=logs, table=table,
-                  root=str(pipeline.ROOT), python=sys.executable, threads=threads,
+                  root=str(ROOT), python=sys.executable, threads=threads,
                   extra=_extra(partition, account), preset=preset)
     cases = "\n".join(f"  {line_of[int(r['run'])]}) RUN=run{int(r['run']):02d} ;;" for r in rows)
     array = render("slurm_array.sbatch", **common, array=array_spec([line_of[r] for r in pending]) or "none",
                    mem=res.mem, time_limit=res.time_limit, time_why=res.time_why, mem_why=res.mem_why,
-                   cases=cases, launcher=str(pipeline.LAUNCHER), drum=str(pipeline.DRUM))
+                   cases=cases, launcher=str(LAUNCHER), drum=str(DRUM))
     collect_script = os.path.join(slurm_dir, "collect.sbatch")
     collect = render("slurm_collect.sbatch", **common, study=os.path.abspath(study_dir),
                      runs_opt=f" --runs {','.join(str(r) for r in runs_opt)}" if runs_opt else "",
@@ -392,7 +394,7 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
         _print_plan(sc, study, preset, all_runs, pending, out, dry=True)
         return 0
     _slurm(["sbatch", "--version"], "sbatch")
-    with pipeline.PipelineLock(runs_dir):
+    with PipelineLock(runs_dir):
         subs = submissions(runs_dir)
         live = queued(_ids(subs))
         if live:

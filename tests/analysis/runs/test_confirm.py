@@ -2,19 +2,15 @@
 
 The preset's finished runs are fake run folders holding the paper's Table 2 (as in test_results), so the
 surface is the refit of Table 2 and the sets must lie on its 52.6 deg level set. The drum job is replaced by
-a small script that writes a valid summary where the job table says, so no YADE is needed here (the real
-drum runs a confirmation in tests/integration/test_ccd_smoke_e2e.py).
+nothing is simulated here: running the sets through yade-batch is tests/integration/test_confirm_runs.py, and the
+real drum runs a confirmation in tests/integration/test_ccd_smoke_e2e.py.
 """
-import json
-import textwrap
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from analysis.runs import confirm
 
-from analysis.study import run_files
 from analysis.errors import InputError
 from analysis.study.jobtable import read_jobtable, write_jobtable
 from analysis.study.definition import load_study
@@ -67,47 +63,6 @@ def test_job_rows_parse_back_to_the_sets(study_dir):
             assert r[name] == pytest.approx(s[name], rel=1e-12)
 
 
-FAKE_JOB = textwrap.dedent('''
-    """Stand-in for the drum job: writes a valid summary where YADE_BATCH's table line says (phi = 50 + mu_r)."""
-    import os, sys
-    sys.path.insert(0, {root!r})
-    from analysis.study import run_files
-    from analysis.study.jobtable import read_jobtable
-    table, line = os.environ["YADE_BATCH"].rsplit(":", 1)
-    row = next(r for r in read_jobtable(table) if r["_line"] == int(line))
-    if row["description"] == "confirm02" and os.environ.get("FAIL_SECOND"):
-        sys.exit(3)
-    out = row["out"]
-    os.makedirs(out)
-    open(os.path.join(out, "timeseries.csv"), "w").write("time,angle_deg\\n")
-    run_files.write_summary(out, {{"status": "ok", "run": row["run"], "description": row["description"],
-        "preset": row["preset"], "params": {{k: row[k] for k in ("shear_modulus", "restitution", "static_friction",
-        "rolling_friction", "interface_energy", "poisson_ratio")}}, "angle": {{"mean_deg": 50 + row["rolling_friction"],
-        "std_deg": 1.0, "se_deg": 0.3, "n_samples": 10}}, "dt": 2e-5, "steps": 100, "wall_time_s": 1.0}})
-''')
-
-
-def test_runs_each_set_once_keeps_the_plan_and_reports_failures(study_dir, tmp_path, monkeypatch, capsys):
-    fake = tmp_path / "fake_job.py"
-    fake.write_text(FAKE_JOB.format(root=str(confirm.ROOT)))
-    monkeypatch.setattr(confirm, "LAUNCHER", fake)
-    monkeypatch.setenv("FAIL_SECOND", "1")
-    rc = confirm.run_confirmations(str(study_dir), PRESET, n_sets=2, jobs=2, report=False, poll_s=0.1)
-    assert rc == 1 and "confirm02 FAILED" in capsys.readouterr().out
-    runs = study_dir / "runs" / PRESET
-    plan = json.loads((runs / "confirm.json").read_text())
-    assert [s["name"] for s in plan["sets"]] == ["confirm01", "confirm02"]
-    first = run_files.read_summary(str(runs / "confirm01"))
-    assert first["angle"]["mean_deg"] == pytest.approx(50 + plan["sets"][0]["rolling_friction"])
-    stamp = (runs / "confirm01" / "summary.json").stat().st_mtime_ns
-    monkeypatch.delenv("FAIL_SECOND")
-    rc = confirm.run_confirmations(str(study_dir), PRESET, n_sets=2, jobs=1, report=False, poll_s=0.1)
-    out = capsys.readouterr().out
-    assert rc == 0 and "1 already run, 1 to run" in out
-    assert (runs / "confirm01" / "summary.json").stat().st_mtime_ns == stamp      # not recomputed
-    assert json.loads((runs / "confirm.json").read_text())["sets"] == plan["sets"]  # same sets
-
-
 def test_no_surface_and_bad_counts_are_one_line_errors(tmp_path):
     d = make_study(tmp_path)
     with pytest.raises(InputError, match="no response surface yet"):
@@ -116,33 +71,17 @@ def test_no_surface_and_bad_counts_are_one_line_errors(tmp_path):
         confirm.run_confirmations(str(d), PRESET, n_sets=0, report=False)
 
 
-def test_transfer_sets_come_from_table2_whatever_the_preset_has_run(tmp_path, monkeypatch, capsys):
-    """--surface table2 needs no run of the preset: the sets are Table 2's refit inverted at 52.6 deg."""
-    from analysis.stats import paper
-    from analysis.stats.calibration import calibrate
-    from analysis.report.document import write_report
-    d = make_study(tmp_path)                                  # no run at all
-    with pytest.raises(InputError, match="no response surface yet"):
-        confirm.calibrated_sets(str(d), PRESET, 1)
-    sets, meta = confirm.calibrated_sets(str(d), PRESET, 2, source="table2")
-    assert "Table 2" in meta["surface"] and meta["n_runs_fitted"] == 27
-    ref = calibrate(paper.compare(pd.read_csv(STUDY / "table2.csv", comment="#")).refit, 52.6, "alpha", 100,
-                    load_study(d).seed, check_runs=(), study=load_study(d))
-    assert np.allclose(sets[["x1", "x2", "x3", "x4", "x5"]].iloc[0], ref.nearest[["x1", "x2", "x3", "x4", "x5"]].iloc[0])
-    fake = tmp_path / "fake_job.py"
-    fake.write_text(FAKE_JOB.format(root=str(confirm.ROOT)))
-    monkeypatch.setattr(confirm, "LAUNCHER", fake)
-    rc = confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False, poll_s=0.1, source="table2")
-    assert rc == 0
-    runs = d / "runs" / PRESET
-    plan = json.loads((runs / "transfer.json").read_text())
-    assert [s["run"] for s in plan["sets"]] == [951] and not (runs / "confirm.json").exists()
-    back = read_jobtable(runs / "transfer.table")
-    assert back[0]["description"] == "transfer01" and back[0]["out"].endswith("transfer01")
-    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
-    assert "### EDEM's calibration carried into YADE" in md
-    row = next(x for x in md.splitlines() if x.startswith("| transfer01 |"))
-    phi = 50 + plan["sets"][0]["rolling_friction"]                # what the fake job wrote
-    assert f"| {phi:.2f} ± 1.00 | {phi - 52.6:+.2f} | 52.60 [" in row
-    with pytest.raises(InputError, match="--surface 'edem'"):
-        confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False, source="edem")
+def test_replicates_get_their_own_folder_run_id_and_seed(study_dir):
+    """Replicate r of set k: folder confirmKKrRR (r = 1 keeps confirmKK), run id 900 + k + 1000 (r - 1): a seed
+    (study seed + run id) of its own, the same physical values."""
+    study = load_study(study_dir)
+    sets, _ = confirm.calibrated_sets(str(study_dir), PRESET, 2, n_starts=8)
+    sets["name"] = ["confirm01", "confirm02"]
+    rows = confirm.job_rows(study, sets, str(study_dir), PRESET, 1, replicates=3)
+    assert [r["description"] for r in rows] == ["confirm01", "confirm02", "confirm01r02", "confirm02r02",
+                                                "confirm01r03", "confirm02r03"]
+    assert [int(r["run"]) for r in rows] == [901, 902, 1901, 1902, 2901, 2902]
+    assert rows[0]["shear_modulus"] == rows[2]["shear_modulus"] == rows[4]["shear_modulus"]
+    assert f"runs/{PRESET}/confirm01r03'" in rows[4]["out"]
+    with pytest.raises(InputError, match="--replicates 0"):
+        confirm.run_confirmations(str(study_dir), PRESET, n_sets=1, replicates=0, report=False)

@@ -30,6 +30,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "collect": ("analysis.cli.report", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),
     "report": ("analysis.cli.report", "write the study report of a preset (YADE vs the paper's EDEM and Eq. 13)"),
     "inspect": ("analysis.cli.inspect", "a run's animation, flow field and four angle estimators, from its frames"),
+    "crosscheck": ("analysis.cli.crosscheck", "the drum in LIGGGHTS (cdt rolling) at chosen design points, measured by the project's code"),
 }
 
 

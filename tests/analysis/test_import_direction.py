@@ -17,7 +17,7 @@ import pytest
 from analysis.paths import ROOT
 
 LAYERS = {"errors": 0, "paths": 0, "study": 1, "model": 2, "stats": 2, "results": 3, "report": 4,
-          "runs": 5, "cli": 6, "__main__": 7}
+          "runs": 5, "crosscheck": 5, "cli": 6, "__main__": 7}
 INSIDE_YADE = {"model", "study", "errors", "paths"}
 
 

@@ -1,0 +1,227 @@
+"""The cross-check table and figure: EDEM (Table 2), YADE's three rolling models and LIGGGHTS cdt at the
+cross-check points (``<study>/report/crosscheck/crosscheck.{csv,md,png}``). Regenerable at any time: points or
+YADE runs that do not exist yet are blank (marked pending), never guessed.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pandas as pd
+
+from analysis.crosscheck.liggghts_input import COHESION_MODES
+from analysis.results import runs_table
+from analysis.stats.design import design_from_study
+from analysis.study import run_files
+from analysis.study.definition import Study
+
+DEFAULT_POINTS = (27, 28, 23, 24, 21, 22, 2, 4, 12, 14)
+YADE_PRESETS = (("paper", "YADE own law (paper)"), ("paper_object_rolling", "YADE object rolling, every 10 (paper_object_rolling)"),
+                ("paper_eq7", "YADE Eq. 7 every step (paper_eq7)"))
+LIGGGHTS_CODES = (("liggghts_cdt", "matched", "LIGGGHTS cdt"), ("liggghts_cdt", "off", "LIGGGHTS cdt, no cohesion"))
+ROLES = {27: "centre", 28: "centre", 23: "mu_r axial low", 24: "mu_r axial high", 21: "mu_s axial low",
+         22: "mu_s axial high"}
+
+
+def short_flags(status: str, reason: str) -> str:
+    """Health flags as short words: slip, unsettled, unsteady, unreadable, failed."""
+    if status == "failed":
+        return "failed"
+    reason = reason or ""
+    out = [w for key, w in (("slips", "slip"), ("not settled", "unsettled"), ("no steady", "unsteady"),
+                            ("unreadable", "unreadable"), ("not measurable", "unreadable")) if key in reason]
+    return ",".join(dict.fromkeys(out))
+
+
+def role(run: int, coded: dict) -> str:
+    if run in ROLES:
+        return ROLES[run]
+    parts = []
+    if coded["x3"] == -1:
+        parts.append("mu_s 0.2 (*)")
+    if coded["x4"] >= 1:
+        parts.append("high mu_r")
+    return "factorial" + (": " + ", ".join(parts) if parts else "")
+
+
+def liggghts_summary(study: Study, run: int, cohesion: str) -> tuple[dict | None, str]:
+    """(summary or None, state) of a LIGGGHTS point: state 'done', 'running' (a .partial folder) or 'pending'."""
+    assert cohesion in COHESION_MODES
+    label = f"run{run:02d}" + ("" if cohesion == "matched" else f"_coh{cohesion}")
+    folder = os.path.join(str(study.directory), "crosscheck", "liggghts_cdt", label)
+    s = run_files.read_summary(folder)
+    if s is not None:
+        return s, "done"
+    return None, "running" if os.path.isdir(folder + ".partial") else "pending"
+
+
+def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
+    design = design_from_study(study).set_index("run")
+    edem = pd.read_csv(study.table_path()).set_index("run")
+    yade = {p: runs_table.collect(study.directory, p).set_index("run") for p, _ in YADE_PRESETS
+            if (study.directory / "runs" / p).is_dir()}
+    rows = []
+    for run in points:
+        d = design.loc[run]
+        coded = {k: float(d[k]) for k in study.factor_keys}
+        row = {"run": run, "role": role(run, coded), **{f.name: float(d[f.name]) for f in study.factors},
+               "edem": float(edem.loc[run, "phi"]), "edem_flags": "*" if int(edem.loc[run, "inconsistent"]) else ""}
+        for p, _ in YADE_PRESETS:
+            t = yade.get(p)
+            r = t.loc[run] if t is not None and run in t.index else None
+            ok = r is not None and math.isfinite(float(r["phi"]))
+            row[f"{p}"] = float(r["phi"]) if ok else math.nan
+            row[f"{p}_se"] = float(r["phi_se"]) if ok else math.nan
+            row[f"{p}_flags"] = short_flags(str(r["status"]), str(r["reason"])) if ok else "pending"
+        for code, coh, _ in LIGGGHTS_CODES:
+            key = code if coh == "matched" else f"{code}_coh{coh}"
+            s, state = liggghts_summary(study, run, coh)
+            a = (s or {}).get("angle") or {}
+            ok = s is not None and a.get("mean_deg") is not None
+            row[key] = float(a["mean_deg"]) if ok else math.nan
+            row[f"{key}_se"] = float(a["se_deg"]) if ok and a.get("se_deg") is not None else math.nan
+            row[f"{key}_flags"] = (short_flags(s["status"], "; ".join(s.get("flags") or [])) if s is not None
+                                   else state)
+            if s is not None:
+                row[f"{key}_wall_ratio"] = s.get("wall_rotation_ratio")
+                row[f"{key}_cpu_s_per_sim_s"] = s.get("turning_cpu_s_per_simulated_s")
+                row[f"{key}_wall_s"] = s.get("wall_time_s")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _fmt(v, se=None, flags="") -> str:
+    if v is None or not math.isfinite(v):
+        return flags or "-"
+    txt = f"{v:.2f}" + (f" ± {se:.2f}" if se is not None and math.isfinite(se) else "")
+    return txt + (f" ({flags})" if flags else "")
+
+
+def pair_effects(df: pd.DataFrame, low: int, high: int, cols: list[str]) -> dict:
+    """Angle at ``high`` minus at ``low`` [deg] for each column, NaN when either is missing."""
+    t = df.set_index("run")
+    out = {}
+    for c in cols:
+        if low in t.index and high in t.index:
+            out[c] = float(t.loc[high, c]) - float(t.loc[low, c])
+        else:
+            out[c] = math.nan
+    return out
+
+
+def comparisons(df: pd.DataFrame, ref: str, other: str) -> dict:
+    """Mean difference other - ref, RMSE and count over the points where both have an angle."""
+    both = df[np.isfinite(df[ref]) & np.isfinite(df[other])]
+    d = both[other] - both[ref]
+    if d.empty:
+        return {"n": 0, "mean": math.nan, "rmse": math.nan, "runs": []}
+    return {"n": int(len(d)), "mean": float(d.mean()), "rmse": float(np.sqrt((d ** 2).mean())),
+            "runs": [int(r) for r in both["run"]]}
+
+
+def code_columns(df: pd.DataFrame) -> list[tuple[str, str]]:
+    cols = [("edem", "EDEM (Table 2)")] + [(p, lab) for p, lab in YADE_PRESETS]
+    for code, coh, lab in LIGGGHTS_CODES:
+        key = code if coh == "matched" else f"{code}_coh{coh}"
+        if key in df and (coh == "matched" or np.isfinite(df[key]).any()):
+            cols.append((key, lab))
+    return cols
+
+
+def markdown(df: pd.DataFrame, study: Study) -> str:
+    cols = code_columns(df)
+    head = ("| run | point | G MPa | e | mu_s | mu_r | gamma | " + " | ".join(lab for _, lab in cols) + " |")
+    out = ["# Cross-check: the drum in EDEM, YADE and LIGGGHTS at the same design points",
+           "",
+           "Generated by `python3 -m analysis crosscheck table` (analysis/crosscheck/table.py); see docs/crosscheck.md.",
+           "Angles: mean free-surface angle of the measuring phase ± its standard error (deg; EDEM: Table 2's",
+           "angle, its +- is not an SE). Flags: `*` EDEM's inconsistent runs; `slip` bed slips on the wall (wall",
+           "layer < 0.5 of the drum's rotation), `unsettled`, `unsteady`; `pending` = no finished run yet,",
+           "`running` = a LIGGGHTS point under way (its partial state is never read as a result).",
+           "", head, "|" + "---|" * (7 + len(cols))]
+    for _, r in df.iterrows():
+        cells = [str(int(r["run"])), r["role"], f"{r['shear_modulus'] / 1e6:.3g}", f"{r['restitution']:.3g}",
+                 f"{r['static_friction']:.3g}", f"{r['rolling_friction']:.3g}", f"{r['interface_energy']:.3g}"]
+        for key, _ in cols:
+            if key == "edem":
+                cells.append(f"{r['edem']:.2f}" + (" *" if r["edem_flags"] else ""))
+            else:
+                cells.append(_fmt(r[key], r.get(f"{key}_se"), r.get(f"{key}_flags", "")))
+        out.append("| " + " | ".join(cells) + " |")
+    keys = [k for k, _ in cols]
+    out += ["", "## Differences", "", "| against EDEM | points | mean (code - EDEM) | RMSE |", "|---|---:|---:|---:|"]
+    for key, lab in cols[1:]:
+        c = comparisons(df, "edem", key)
+        if c["n"]:
+            out.append(f"| {lab} | {c['n']} ({', '.join(map(str, c['runs']))}) | {c['mean']:+.2f} | {c['rmse']:.2f} |")
+    out += ["", "| LIGGGHTS cdt against | points | mean (LIGGGHTS - other) | RMSE |", "|---|---:|---:|---:|"]
+    for key, lab in cols:
+        if key.startswith("liggghts"):
+            continue
+        c = comparisons(df, key, "liggghts_cdt")
+        if c["n"]:
+            out.append(f"| {lab} | {c['n']} ({', '.join(map(str, c['runs']))}) | {c['mean']:+.2f} | {c['rmse']:.2f} |")
+    out += ["", "## Effects of the axial pairs (deg, high minus low level)", "",
+            "| pair | " + " | ".join(lab for _, lab in cols) + " |", "|---|" + "---:|" * len(cols)]
+    for name, lo, hi in (("mu_r 0.004 -> 0.246 (runs 23 -> 24)", 23, 24), ("mu_s 0.018 -> 0.982 (runs 21 -> 22)", 21, 22)):
+        e = pair_effects(df, lo, hi, keys)
+        out.append(f"| {name} | " + " | ".join("-" if not math.isfinite(e[k]) else f"{e[k]:+.2f}" for k in keys) + " |")
+    t = df.set_index("run")
+    if 27 in t.index and 28 in t.index:
+        cen = {k: float(np.mean([t.loc[27, k], t.loc[28, k]])) for k in keys}
+        out.append("| centre, mean of runs 27 and 28 (angle) | " + " | ".join(
+            "-" if not math.isfinite(cen[k]) else f"{cen[k]:.2f}" for k in keys) + " |")
+    return "\n".join(out) + "\n"
+
+
+def figure(df: pd.DataFrame, path: str) -> str:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cols = code_columns(df)
+    styles = {"edem": ("k", "s"), "paper": ("tab:blue", "o"), "paper_object_rolling": ("tab:cyan", "v"),
+              "paper_eq7": ("tab:green", "D"), "liggghts_cdt": ("tab:red", "^"), "liggghts_cdt_cohoff": ("tab:orange", "<")}
+    fig, ax = plt.subplots(figsize=(10, 5.2))
+    x = np.arange(len(df))
+    width = 0.8 / len(cols)
+    for j, (key, lab) in enumerate(cols):
+        colour, marker = styles.get(key, ("grey", "x"))
+        xs = x - 0.4 + (j + 0.5) * width
+        v = df[key].to_numpy(dtype=float)
+        se = df[f"{key}_se"].to_numpy(dtype=float) if f"{key}_se" in df else np.full(len(df), np.nan)
+        flags = df[f"{key}_flags"].astype(str).to_numpy() if f"{key}_flags" in df else np.array([""] * len(df))
+        flagged = np.array([bool(f) and f not in ("nan", "") for f in flags])
+        ok = np.isfinite(v)
+        ax.errorbar(xs[ok], v[ok], yerr=np.nan_to_num(se[ok]), fmt="none", ecolor=colour, capsize=2, lw=1)
+        solid = ok & ~flagged
+        hollow = ok & flagged
+        ax.plot(xs[solid], v[solid], marker, color=colour, ls="none", label=lab)
+        ax.plot(xs[hollow], v[hollow], marker, mec=colour, mfc="none", ls="none",
+                label=None if solid.any() else lab)
+        for xi in xs[~ok]:
+            ax.text(xi, ax.get_ylim()[0] if False else 5.0, "·", color=colour, ha="center")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{int(r)}\n{ro}\nmu_s {s:.3g} mu_r {m:.3g}" for r, ro, s, m in
+                        zip(df["run"], df["role"], df["static_friction"], df["rolling_friction"])], fontsize=7)
+    ax.set_ylabel("dynamic angle of repose (deg)")
+    ax.set_title("Same drum, same points: EDEM, YADE (three rolling models), LIGGGHTS cdt\n"
+                 "hollow = flagged (EDEM *, slip, unsettled, unsteady); bars = SE; missing = pending", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def write_table(study: Study, points=DEFAULT_POINTS, out_dir: str | None = None) -> dict:
+    out_dir = out_dir or os.path.join(str(study.directory), "report", "crosscheck")
+    os.makedirs(out_dir, exist_ok=True)
+    df = build_table(study, points)
+    paths = {"csv": os.path.join(out_dir, "crosscheck.csv"), "md": os.path.join(out_dir, "crosscheck.md"),
+             "png": os.path.join(out_dir, "crosscheck.png")}
+    df.to_csv(paths["csv"], index=False, float_format="%.4f")
+    run_files.write_text_atomic(paths["md"], markdown(df, study))
+    figure(df, paths["png"])
+    return paths

@@ -1,0 +1,47 @@
+"""``python3 -m analysis crosscheck``: bad input is one line on stderr and exit 2; ``input`` writes a point's files."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from analysis.cli.main import main
+from analysis.paths import ROOT
+
+
+def _err(capsys, *args):
+    capsys.readouterr()
+    rc = main([str(a) for a in args])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert rc == 2, err
+    assert len(lines) == 1 and lines[0].startswith("error:"), err
+    return lines[0]
+
+
+@pytest.mark.parametrize("points, words", [("99", "no design run 99"), ("0", "no design run 0"),
+                                           ("27,x", "'x' is not a run number")])
+def test_unknown_point_is_one_line_and_exit_2(capsys, points, words):
+    assert words in _err(capsys, "crosscheck", "run", "--points", points, "--liggghts", "/bin/true")
+
+
+def test_missing_liggghts_is_one_line_and_exit_2(capsys, tmp_path):
+    line = _err(capsys, "crosscheck", "run", "--points", "27", "--liggghts", str(tmp_path / "liggghts"),
+                "--root", str(tmp_path / "out"))
+    assert "liggghts not found" in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_same_through_a_subprocess_no_traceback():
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "analysis", "crosscheck", "run", "--points", "40"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines() == ["error: " + r.stderr.strip().split("error: ", 1)[1]]
+
+
+def test_input_writes_the_files_of_a_point(capsys, tmp_path):
+    assert main(["crosscheck", "input", "--points", "24", "--out", str(tmp_path)]) == 0
+    assert sorted(os.listdir(tmp_path)) == ["clump.txt", "drum.stl", "in.seg00"]
+    text = (tmp_path / "in.seg00").read_text()
+    assert "design run 24" in text and "particletemplate/multisphere" in text

@@ -1,0 +1,105 @@
+"""The driver's per-sample measurement and phase rules (analysis.crosscheck.runner): the YADE drum's rules
+(yade_scripts/drum_run.py) with the preset's thresholds, checked on constructed samples."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from analysis.crosscheck import liggghts_input as li
+from analysis.crosscheck import runner
+from analysis.crosscheck.liggghts_dump import Clumps
+from analysis.paths import ROOT
+from analysis.study.definition import load_study
+
+TEMPLATE = json.loads((ROOT / "studies" / "acerola_ccd" / "clump_template.json").read_text())
+MASS, R = TEMPLATE["mass"], TEMPLATE["radius"]
+
+
+@pytest.fixture(scope="module")
+def case():
+    return li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
+
+
+def test_settled_below_the_kinetic_energy_of_627_clumps_at_1_cm_per_s(case):
+    limit = 0.5 * MASS * 0.01 ** 2 * 627                     # paper preset: settle_speed 0.01 m/s
+    assert runner.settle_done({"time": 0.6, "kinetic_energy": 0.99 * limit}, case, 627) == "settled"
+    assert runner.settle_done({"time": 0.6, "kinetic_energy": 1.01 * limit}, case, 627) is None
+    assert runner.settle_done({"time": 0.05, "kinetic_energy": 0.0}, case, 627) is None      # settle_min_time 0.1
+    assert runner.settle_done({"time": 1.0, "kinetic_energy": 10 * limit}, case, 627) == "unsettled"
+
+
+def _rows(angles, phase, t0, dt=0.04):
+    return [{"phase": phase, "time": t0 + (k + 1) * dt, "angle_deg": a} for k, a in enumerate(angles)]
+
+
+def test_steady_after_two_agreeing_windows_of_0_4_s(case):
+    rng = np.random.default_rng(0)
+    flat = list(50 + 0.1 * rng.standard_normal(40))
+    # two 10-sample windows (0.4 s at 0.04 s) are needed: 19 samples are not enough, 20 are
+    rows = _rows(flat[:19], "spinup", 1.0)
+    assert runner.spinup_done(rows, 1.0, rows[-1]["time"], case) is None
+    rows = _rows(flat[:20], "spinup", 1.0)
+    assert runner.spinup_done(rows, 1.0, rows[-1]["time"], case) == "steady"
+    # a bed still rising by 0.5 deg per sample is not steady, and is given up at spinup_max_time 2.5 s
+    rising = _rows([30 + 0.5 * k for k in range(62)], "spinup", 1.0)
+    assert runner.spinup_done(rising[:40], 1.0, rising[39]["time"], case) is None
+    assert runner.spinup_done(rising, 1.0, 1.0 + 2.5, case) == "not steady"
+
+
+def test_measure_stops_at_half_a_degree_after_one_second_or_at_two(case):
+    quiet = _rows([50.0 + 0.2 * (-1) ** k for k in range(25)], "measure", 3.0)
+    assert not runner.measure_done(quiet[:24], 3.0, 3.0 + 0.96, case)      # measure_min_time 1.0 s
+    assert runner.measure_done(quiet, 3.0, 3.0 + 1.0, case)
+    noisy = _rows([50.0 + 8.0 * (-1) ** k for k in range(26)], "measure", 3.0)
+    assert not runner.measure_done(noisy, 3.0, 3.0 + 1.04, case)           # SE 1.6 deg > 0.5
+    assert runner.measure_done(noisy, 3.0, 3.0 + 2.0, case)                # measure_max_time 2.0 s
+
+
+def test_overlap_between_clumps_and_with_the_wall():
+    xyz = np.array([[0.0, 0.0, 0.0], [1.9 * R, 0.0, 0.0], [0.0, 0.0, 0.01], [0.0, 0.0, 0.0105]])
+    # spheres 0, 1 in different clumps overlap by 0.1 r; 2, 3 (same clump) overlap more but do not count
+    clump_of = np.array([0, 1, 2, 2])
+    assert runner.max_overlap_fraction(xyz, R, clump_of, 0.05, 0.1) == pytest.approx(0.1, rel=1e-9)
+    wall = np.array([[0.05 - 0.8 * R, 0.0, 0.0]])                            # 0.2 r into the drum wall
+    assert runner.max_overlap_fraction(wall, R, np.array([0]), 0.05, 0.1) == pytest.approx(0.2, rel=1e-9)
+
+
+def _bed_turning_rigidly(case, omega):
+    """Clumps on a ring at 0.04 m below the axis, turning with the drum: v = omega e_y x r."""
+    ang = np.linspace(-2.2, -0.9, 12)
+    pos = np.column_stack([0.046 * np.cos(ang), np.zeros(12), 0.046 * np.sin(ang)])
+    vel = omega * np.column_stack([pos[:, 2], np.zeros(12), -pos[:, 0]])
+    quat = np.tile([1.0, 0, 0, 0], (12, 1))
+    cl = Clumps(pos=pos, quat=quat, vel=vel, angvel=np.zeros((12, 3)), rms_misfit_m=0.0, max_misfit_m=0.0)
+    xyz = (pos[:, None, :] + np.asarray(TEMPLATE["spheres"])[None, :, :3] * 0.1).reshape(-1, 3)
+    return cl, xyz
+
+
+def test_sample_measures_the_wall_layer_turning_with_the_drum(case):
+    cl, xyz = _bed_turning_rigidly(case, case.omega)
+    row, failures, _ = runner.sample_row(case, xyz, np.full(len(xyz), R), cl, "settle", 1.0, 10)
+    assert failures == []
+    assert row["wall_rotation_ratio"] == pytest.approx(1.0, rel=1e-9)
+    ke = 0.5 * MASS * np.sum(cl.vel ** 2)
+    assert row["kinetic_energy"] == pytest.approx(ke)
+    assert case.omega == pytest.approx(25 * 2 * math.pi / 60)
+    out = Clumps(pos=cl.pos + [0, 0.06, 0], quat=cl.quat, vel=cl.vel, angvel=cl.angvel, rms_misfit_m=0, max_misfit_m=0)
+    _, failures, _ = runner.sample_row(case, xyz, np.full(len(xyz), R), out, "settle", 1.0, 10)
+    assert any("left the drum" in f for f in failures)
+
+
+def test_slipping_bed_is_flagged_as_the_yade_drum_flags_it(case):
+    rows = [{"phase": "measure", "angle_deg": 30.0 + k % 3, "com_angle_deg": 28.0, "wall_rotation_ratio": 0.3}
+            for k in range(30)]
+    out = runner.summarize_angles(rows, case, [])
+    assert any("slips on the wall" in f for f in out["flags"])
+    assert out["angle"]["mean_deg"] == pytest.approx(np.mean([30.0 + k % 3 for k in range(30)]))
+    ok = runner.summarize_angles([dict(r, wall_rotation_ratio=0.9) for r in rows], case, [])
+    assert ok["flags"] == []
+
+
+def test_drum_orientation_follows_the_turning_time(case):
+    assert runner.drum_quat(case, 0.5, None) == (1.0, 0.0, 0.0, 0.0)
+    w, x, y, z = runner.drum_quat(case, 1.0 + 0.6, 1.0)                    # a quarter turn in 0.6 s at 25 rpm
+    assert (w, y) == pytest.approx((math.cos(math.pi / 4), math.sin(math.pi / 4)))

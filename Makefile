@@ -27,6 +27,8 @@ help:
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
 	@echo "make vtk RUN=runs/<preset>/runNN           ParaView files of a run's frames (replayed, not simulated)"
+	@echo "make crosscheck [POINTS=27,28] [COHESION=off]  the drum in LIGGGHTS at design points (docs/crosscheck.md)"
+	@echo "make crosscheck-table                      the cross-check table and figure from the points that exist"
 	@echo "make bench                                 speed benchmark (writes bench/results.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/scaling.json)"
 
@@ -106,3 +108,16 @@ bench-scaling: setup
 # engine profile over Verlet distances (the earlier sweep): make bench-verlet
 bench-verlet: setup
 	bench/run_profile.sh 0.02,0.05,0.1,0.3
+
+# ---- a third code as referee (issue 16, docs/crosscheck.md) -----------------
+# make crosscheck [POINTS=27,28,23,24,...] [COHESION=matched|off]: the same drum in LIGGGHTS 3.8.0 (Debian's
+# liggghts, installed here only, as root, if missing) at those design points, one at a time at nice 19, into
+# studies/acerola_ccd/crosscheck/liggghts_cdt/runNN[_cohoff]/ (resumable: a finished point is never rerun, an
+# interrupted one resumes from its last restart), then the table and figure in report/crosscheck/
+.PHONY: crosscheck crosscheck-table
+crosscheck: setup
+	$(call install_missing,liggghts)
+	$(PYTHON) -m analysis crosscheck run --study $(STUDY) $(if $(POINTS),--points $(POINTS)) $(if $(COHESION),--cohesion $(COHESION))
+
+crosscheck-table:
+	$(PYTHON) -m analysis crosscheck table --study $(STUDY)

@@ -40,6 +40,12 @@ from analysis.study.definition import Study
 from analysis.study.presets import load_template, preset_settings
 
 COHESION_MODES = ("matched", "off")
+# rolling lever: 'rstar' = the run's mu_r as written (LIGGGHTS's lever R*: r/2 sphere-sphere, r on the wall);
+# 'yade' = mu_r scaled so that the cdt torque equals the cap of YADE's own rolling law (lever r sphere-sphere,
+# 1.5 r on the wall): rmu x 2 between spheres, x 1.5 on the wall. It isolates constant torque against capped
+# spring from the lever.
+LEVER_MODES = ("rstar", "yade")
+YADE_LEVER_FACTORS = (2.0, 1.5)   # (sphere-sphere, sphere-wall): YADE's lever over LIGGGHTS's R*
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction", "interface_energy")
 PARTICLE_TYPE, WALL_TYPE = 1, 2
 DUMP_COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius")
@@ -117,6 +123,15 @@ class Case:
     k_pp: float
     k_pw: float
     settings: dict = field(repr=False)
+    lever: str = "rstar"
+
+    @property
+    def rolling_coefficients(self) -> tuple[float, float]:
+        """rmu written for (sphere-sphere, sphere-wall)."""
+        mu_r = self.params["rolling_friction"]
+        if self.lever == "yade":
+            return mu_r * YADE_LEVER_FACTORS[0], mu_r * YADE_LEVER_FACTORS[1]
+        return mu_r, mu_r
 
     @property
     def period(self) -> float:
@@ -145,7 +160,8 @@ class Case:
 
     @property
     def label(self) -> str:
-        return f"run{self.run:02d}" + ("" if self.cohesion == "matched" else f"_coh{self.cohesion}")
+        return (f"run{self.run:02d}" + ("" if self.cohesion == "matched" else f"_coh{self.cohesion}")
+                + ("" if self.lever == "rstar" else f"_lever{self.lever}"))
 
 
 def design_row(study: Study, run: int) -> dict:
@@ -159,10 +175,12 @@ def design_row(study: Study, run: int) -> dict:
 
 
 def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "matched",
-              seed: int | None = None) -> Case:
+              seed: int | None = None, lever: str = "rstar") -> Case:
     """The LIGGGHTS case of design run ``run`` with the drum and rules of ``preset``."""
     if cohesion not in COHESION_MODES:
         raise InputError(f"cohesion {cohesion!r} (allowed: {', '.join(COHESION_MODES)})")
+    if lever not in LEVER_MODES:
+        raise InputError(f"lever {lever!r} (allowed: {', '.join(LEVER_MODES)})")
     s = preset_settings(study, preset)
     tpl = load_template(os.path.join(study.directory, s["template"]))
     p = design_row(study, run)
@@ -186,7 +204,7 @@ def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "ma
                 principal_inertia=tuple(float(v) for v in tpl["principal_inertia"]),
                 drum_radius=0.5 * float(s["drum_diameter"]), drum_length=float(s["drum_length"]),
                 speed_rpm=float(s["speed_rpm"]), segments=int(s["drum_segments"]), k_pp=k_pp, k_pw=k_pw,
-                settings=s)
+                settings=s, lever=lever)
 
 
 # --------------------------------------------------------------------------- files
@@ -237,7 +255,7 @@ def segment_input(case: Case, *, restart_in: str | None, rotate: bool, max_steps
     half = 0.5 * c.drum_length * 1.04 if 0.5 * c.drum_length > c.drum_radius else big
     lines = [
         f"# LIGGGHTS 3.8.0 input written by analysis.crosscheck.liggghts_input: design run {c.run}, preset "
-        f"{c.preset}, cohesion {c.cohesion}, seed {c.seed}",
+        f"{c.preset}, cohesion {c.cohesion}, rolling lever {c.lever}, seed {c.seed}",
         f"# G = {p['shear_modulus']:.6g} Pa, nu = {c.poisson}, E = 2G(1+nu) = {c.young:.6g} Pa; e = "
         f"{p['restitution']}; mu_s = {p['static_friction']}; mu_r = {p['rolling_friction']}; gamma = "
         f"{p['interface_energy']} J/m^2",
@@ -256,7 +274,8 @@ def segment_input(case: Case, *, restart_in: str | None, rotate: bool, max_steps
                   "create_box   2 domain"]
     else:
         lines += [f"read_restart {restart_in}"]
-    e, mu, mur = p["restitution"], p["static_friction"], p["rolling_friction"]
+    e, mu = p["restitution"], p["static_friction"]
+    mur_pp, mur_pw = c.rolling_coefficients
     lines += [
         f"neighbor     {SKIN_OVER_R * c.radius:.6g} bin",
         "neigh_modify delay 0",
@@ -264,7 +283,7 @@ def segment_input(case: Case, *, restart_in: str | None, rotate: bool, max_steps
         f"fix m2 all property/global poissonsRatio peratomtype {c.poisson:.9g} {c.poisson:.9g}",
         f"fix m3 all property/global coefficientRestitution peratomtypepair {_pair(e, e, e)}",
         f"fix m4 all property/global coefficientFriction peratomtypepair {_pair(mu, mu, mu)}",
-        f"fix m5 all property/global coefficientRollingFriction peratomtypepair {_pair(mur, mur, mur)}",
+        f"fix m5 all property/global coefficientRollingFriction peratomtypepair {_pair(mur_pp, mur_pw, mur_pw)}",
         f"fix m6 all property/global cohesionEnergyDensity peratomtypepair {_pair(c.k_pp, c.k_pw, 0.0)}",
         "pair_style   gran model hertz tangential history cohesion sjkr rolling_friction cdt",
         "pair_coeff   * *",
@@ -346,4 +365,6 @@ def case_record(case: Case) -> dict:
             "eq12_pull_off_pp": 1.5 * math.pi * case.params["interface_energy"] * 0.5 * case.radius,
             "drum_radius": case.drum_radius, "drum_length": case.drum_length, "speed_rpm": case.speed_rpm,
             "drum_segments": case.segments, "insert_steps": case.insert_steps, "seed": case.seed,
-            "insertion_seeds": list(insertion_seeds(case.seed))}
+            "insertion_seeds": list(insertion_seeds(case.seed)),
+            **({} if case.lever == "rstar" else {"rolling_lever": f"{case.lever}: YADE's lever (r, 1.5 r on the wall)",
+                                                 "rolling_friction_written": list(case.rolling_coefficients)})}

@@ -37,6 +37,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -71,7 +72,8 @@ def find_liggghts(path: str | None = None) -> str:
 def liggghts_version(exe: str) -> str:
     """The first line LIGGGHTS prints (its version and build)."""
     try:
-        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=60).stdout
+        out = subprocess.run([exe, "-log", "none", "-h"], capture_output=True, text=True, timeout=60,
+                             cwd=tempfile.gettempdir()).stdout
     except (OSError, subprocess.SubprocessError) as exc:
         raise InputError(f"{exe}: cannot run ({exc})") from None
     return next((ln.strip() for ln in out.splitlines() if ln.startswith("LIGGGHTS")), "unknown")

@@ -19,7 +19,10 @@ from analysis.study.definition import Study
 DEFAULT_POINTS = (27, 28, 23, 24, 21, 22, 2, 4, 12, 14)
 YADE_PRESETS = (("paper", "YADE own law (paper)"), ("paper_object_rolling", "YADE object rolling, every 10 (paper_object_rolling)"),
                 ("paper_eq7", "YADE Eq. 7 every step (paper_eq7)"))
-LIGGGHTS_CODES = (("liggghts_cdt", "matched", "LIGGGHTS cdt"), ("liggghts_cdt", "off", "LIGGGHTS cdt, no cohesion"))
+# LIGGGHTS variants: (column, cohesion, lever, label); the first is the cross-check itself
+LIGGGHTS_CODES = (("liggghts_cdt", "matched", "rstar", "LIGGGHTS cdt"),
+                  ("liggghts_cdt_cohoff", "off", "rstar", "LIGGGHTS cdt, no cohesion"),
+                  ("liggghts_cdt_leveryade", "matched", "yade", "LIGGGHTS cdt, YADE's lever"))
 ROLES = {27: "centre", 28: "centre", 23: "mu_r axial low", 24: "mu_r axial high", 21: "mu_s axial low",
          22: "mu_s axial high"}
 
@@ -45,10 +48,11 @@ def role(run: int, coded: dict) -> str:
     return "factorial" + (": " + ", ".join(parts) if parts else "")
 
 
-def liggghts_summary(study: Study, run: int, cohesion: str) -> tuple[dict | None, str]:
+def liggghts_summary(study: Study, run: int, cohesion: str, lever: str = "rstar") -> tuple[dict | None, str]:
     """(summary or None, state) of a LIGGGHTS point: state 'done', 'running' (a .partial folder) or 'pending'."""
     assert cohesion in COHESION_MODES
-    label = f"run{run:02d}" + ("" if cohesion == "matched" else f"_coh{cohesion}")
+    label = (f"run{run:02d}" + ("" if cohesion == "matched" else f"_coh{cohesion}")
+             + ("" if lever == "rstar" else f"_lever{lever}"))
     folder = os.path.join(str(study.directory), "crosscheck", "liggghts_cdt", label)
     s = run_files.read_summary(folder)
     if s is not None:
@@ -74,9 +78,8 @@ def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
             row[f"{p}"] = float(r["phi"]) if ok else math.nan
             row[f"{p}_se"] = float(r["phi_se"]) if ok else math.nan
             row[f"{p}_flags"] = short_flags(str(r["status"]), str(r["reason"])) if ok else "pending"
-        for code, coh, _ in LIGGGHTS_CODES:
-            key = code if coh == "matched" else f"{code}_coh{coh}"
-            s, state = liggghts_summary(study, run, coh)
+        for key, coh, lever, _ in LIGGGHTS_CODES:
+            s, state = liggghts_summary(study, run, coh, lever)
             a = (s or {}).get("angle") or {}
             ok = s is not None and a.get("mean_deg") is not None
             row[key] = float(a["mean_deg"]) if ok else math.nan
@@ -122,9 +125,8 @@ def comparisons(df: pd.DataFrame, ref: str, other: str) -> dict:
 
 def code_columns(df: pd.DataFrame) -> list[tuple[str, str]]:
     cols = [("edem", "EDEM (Table 2)")] + [(p, lab) for p, lab in YADE_PRESETS]
-    for code, coh, lab in LIGGGHTS_CODES:
-        key = code if coh == "matched" else f"{code}_coh{coh}"
-        if key in df and (coh == "matched" or np.isfinite(df[key]).any()):
+    for j, (key, _, _, lab) in enumerate(LIGGGHTS_CODES):
+        if key in df and (j == 0 or np.isfinite(df[key]).any()):
             cols.append((key, lab))
     return cols
 
@@ -181,8 +183,9 @@ def figure(df: pd.DataFrame, path: str) -> str:
     import matplotlib.pyplot as plt
     cols = code_columns(df)
     styles = {"edem": ("k", "s"), "paper": ("tab:blue", "o"), "paper_object_rolling": ("tab:cyan", "v"),
-              "paper_eq7": ("tab:green", "D"), "liggghts_cdt": ("tab:red", "^"), "liggghts_cdt_cohoff": ("tab:orange", "<")}
-    fig, ax = plt.subplots(figsize=(10, 5.2))
+              "paper_eq7": ("tab:green", "D"), "liggghts_cdt": ("tab:red", "^"), "liggghts_cdt_cohoff": ("tab:orange", "<"),
+              "liggghts_cdt_leveryade": ("tab:purple", ">")}
+    fig, ax = plt.subplots(figsize=(13, 5.2))
     x = np.arange(len(df))
     width = 0.8 / len(cols)
     for j, (key, lab) in enumerate(cols):
@@ -199,16 +202,16 @@ def figure(df: pd.DataFrame, path: str) -> str:
         ax.plot(xs[solid], v[solid], marker, color=colour, ls="none", label=lab)
         ax.plot(xs[hollow], v[hollow], marker, mec=colour, mfc="none", ls="none",
                 label=None if solid.any() else lab)
-        for xi in xs[~ok]:
-            ax.text(xi, ax.get_ylim()[0] if False else 5.0, "·", color=colour, ha="center")
     ax.set_xticks(x)
-    ax.set_xticklabels([f"{int(r)}\n{ro}\nmu_s {s:.3g} mu_r {m:.3g}" for r, ro, s, m in
-                        zip(df["run"], df["role"], df["static_friction"], df["rolling_friction"])], fontsize=7)
+    ax.set_xticklabels([f"run {int(r)}\nmu_s {s:.2g}\nmu_r {m:.2g}\nG {g / 1e6:.0f} MPa" for r, s, m, g in
+                        zip(df["run"], df["static_friction"], df["rolling_friction"], df["shear_modulus"])],
+                       fontsize=7)
+    ax.set_ylim(0, 70)
     ax.set_ylabel("dynamic angle of repose (deg)")
     ax.set_title("Same drum, same points: EDEM, YADE (three rolling models), LIGGGHTS cdt\n"
-                 "hollow = flagged (EDEM *, slip, unsettled, unsteady); bars = SE; missing = pending", fontsize=9)
+                 "hollow = flagged (EDEM *, slip, unsettled, unsteady); bars = SE; no marker = not run yet", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

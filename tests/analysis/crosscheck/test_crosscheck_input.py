@@ -165,3 +165,17 @@ def test_unknown_point_and_cohesion_are_input_errors(study):
         li.make_case(study, 29)
     with pytest.raises(InputError, match="cohesion"):
         li.make_case(study, 27, cohesion="jkr")
+
+
+def test_yade_lever_scales_the_rolling_coefficient_to_yades_cap(study, template):
+    # YADE's law caps the rolling moment at mu_r r Fn between spheres and mu_r 1.5 r Fn on the wall; cdt's
+    # torque is rmu R* Fn with R* = r r / (r + r) = r/2 between spheres and R* = r on a wall
+    r = template["radius"]
+    mu_r = RUNS[24][3]
+    case = li.make_case(study, 24, lever="yade")
+    rmu = _values(_fill(case), "coefficientRollingFriction peratomtypepair")
+    assert rmu[1] * (r / 2) == pytest.approx(mu_r * r)
+    assert rmu[2] * r == pytest.approx(mu_r * 1.5 * r)
+    assert case.label == "run24_leveryade"
+    with pytest.raises(InputError, match="lever"):
+        li.make_case(study, 24, lever="edem")

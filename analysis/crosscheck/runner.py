@@ -295,7 +295,7 @@ class PointRun:
         t0 = time.time()
         with open(os.path.join(self.work, f"err.seg{k:02d}"), "wb") as err_file:
             proc = subprocess.Popen(args, cwd=self.work, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                    stderr=err_file)
+                                    stderr=err_file, preexec_fn=_die_with_parent)
         rusage, stop, status = None, False, None
         try:
             while True:
@@ -489,6 +489,16 @@ class PointRun:
         run_files.write_summary(self.work, summary)
         run_files.publish(self.work, self.final)
         return run_files.read_summary(self.final)
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the driver dies (Linux prctl PR_SET_PDEATHSIG), so an interrupted
+    driver never leaves a LIGGGHTS process running on its own (nice keeps the pid: it execs LIGGGHTS)."""
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
 
 
 def _log_tail(path: str) -> str:

@@ -52,3 +52,69 @@ def test_fill_sample_and_turn_with_the_generated_input(tmp_path):
     low = c2.pos[:, 2] < -0.035
     w = (c2.vel[low, 0] * c2.pos[low, 2] - c2.vel[low, 2] * c2.pos[low, 0]) / np.hypot(c2.pos[low, 0], c2.pos[low, 2]) ** 2
     assert low.any() and np.mean(w) > 0
+
+
+DRIVER = """
+import dataclasses, sys
+from analysis.crosscheck import liggghts_input as li, runner
+from analysis.paths import ROOT
+from analysis.study.definition import load_study
+case = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
+short = dict(case.settings, settle_speed=0.05, settle_max_time=0.7, spinup_min_time=0.2, spinup_max_time=0.4,
+             steady_window=0.08, measure_min_time=0.12, measure_max_time=0.2)
+case = dataclasses.replace(case, n_particles=24, settings=short)
+print(runner.run_point(case, sys.argv[1])["status"])
+"""
+
+
+def _processes_in(folder):
+    out = []
+    for p in os.listdir("/proc"):
+        if p.isdigit():
+            try:
+                if os.readlink(f"/proc/{p}/cwd") == str(folder):
+                    out.append(int(p))
+            except OSError:
+                pass
+    return out
+
+
+def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
+    """A whole (tiny: 24 clumps, short phases) point through the driver, its driver killed (SIGKILL) once a
+    turning checkpoint exists; LIGGGHTS dies with it; the same command resumes and finishes the point."""
+    import json
+    import signal
+    import sys
+    import time
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    root = tmp_path / "points"
+    work = root / "run27.partial"
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, str(root)], env=env, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    dt = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27).dt
+    deadline = time.time() + 500
+    ck = None
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            ck = json.loads((work / "checkpoint.json").read_text())
+            # a checkpoint taken while the drum turns (not the one it started turning from)
+            if ck["t_spin"] is not None and ck["restart_step"] * dt > ck["t_spin"] + 1e-9:
+                break
+        except (OSError, ValueError, KeyError, IndexError):
+            pass
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stdout.read().decode()
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    time.sleep(3)
+    assert _processes_in(work) == []                  # no LIGGGHTS left running on its own
+    assert not (root / "run27").exists()              # nothing looks finished
+    r = subprocess.run([sys.executable, "-c", DRIVER, str(root)], env=env, cwd=ROOT, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "resumed from restart/r." in r.stdout
+    s = json.loads((root / "run27" / "summary.json").read_text())
+    assert s["resumed_from"] and s["resumed_from"][0]["step"] == ck["restart_step"]
+    ts = np.loadtxt(root / "run27" / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
+    assert np.all(np.diff(ts) > 0.03) and np.allclose(np.diff(ts), 0.04, atol=1e-3)   # no sample twice, none lost
+    assert not work.exists() and (root / "run27" / "frames.npz").exists()

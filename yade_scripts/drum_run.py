@@ -5,7 +5,6 @@ See yade_scripts/drum.py for the entry point and README for the model. SI units;
 from __future__ import annotations
 
 import fcntl
-import json
 import math
 import os
 import platform
@@ -25,17 +24,14 @@ from analysis.errors import InputError
 from analysis.model.flow_field import flow_summary
 from analysis.model.packing import place_particles
 from analysis.study.presets import load_template, preset_settings, run_folder, validate_params
+from analysis.model import run_stats
 from analysis.model.steady_state import is_steady, standard_error
+from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
-from yade_scripts import contact_model, scene
+from yade_scripts import checkpoint, contact_model, scene
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                "interface_energy", "poisson_ratio")
-PHASES = ("settle", "spinup", "measure")
-# wall seconds between checkpoints (the scene, O.save, and this run's own state, in <out>.partial/): an
-# interrupted run resumes from the last one. An operating setting, not physics, so not in the preset.
-CHECKPOINT_EVERY_S = float(os.environ.get("DRUM_CHECKPOINT_S", "600"))
-CHECKPOINT_STATE = "checkpoint.json"
 
 
 def yade_version() -> str:
@@ -78,17 +74,20 @@ class DrumRun:
         self.work = out_dir + ".partial"
         self.seed = seed
         self.t_wall0 = time.time()
-        self.rows: list[dict] = []
-        self.flags: list[str] = []
-        self.failure: str | None = None
-        self.phase, self.phase_t0 = PHASES[0], None     # the phase under way and its start [s simulated]
-        self.resumed: list[dict] = []                   # checkpoints this run was resumed from
         self.t_checkpoint = time.time()
-        # wall seconds [s]: build + fill, inside O.run (YADE's engines; the object-rolling PyRunner is one),
-        # this script's sampling between chunks (measurement, progress, time series); checkpoints apart
-        self.wall_split = {"build_s": 0.0, "engines_s": 0.0, "sampling_s": 0.0}
-        # object rolling: the engine's totals per phase (contact_model.OBJECT_ROLLING_STATS)
-        self.rolling_stats: dict[str, dict] = {}
+        self.state = DrumState()            # what changes while the run runs; the checkpoint payload
+        # set by build() or resume(): the geometry (SI), the scene's body ids and the sampling interval
+        self.template: dict = {}
+        self.radius = self.drum_r = self.drum_l = self.omega = self.mass = self.rayleigh = float("nan")
+        self.rolling_lever_factor = 1.0
+        self.facets: list[int] = []
+        self.clumps: list[int] = []
+        self.members = np.zeros(0, dtype=int)
+        self.member_radii = np.zeros(0)
+        self.pmat = -1
+        self.rotation = None
+        self.sample_steps = 1
+        self.last_surface = None            # (sphere centres, radii, fit) of the last readable sample
 
     # ------------------------------------------------------------------ build
     def _setup(self) -> np.ndarray:
@@ -147,9 +146,14 @@ class DrumRun:
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)
         self.sample_steps = max(1, int(round(pr["sample_interval"] / O.dt)))
-        self.clumps: list[int] = []
+        self.clumps = []
         self.fill(spheres)
-        self.wall_split["build_s"] += time.time() - t_build
+        self.state.wall_split["build_s"] += time.time() - t_build
+
+    def _bind_members(self) -> None:
+        """The member sphere ids of the clumps, in clump order, and their radii [m]."""
+        self.members = np.array([k for c in self.clumps for k in O.bodies[c].shape.members.keys()])
+        self.member_radii = np.array([O.bodies[int(k)].shape.radius for k in self.members])
 
     def fill(self, template: np.ndarray) -> None:
         """Random non-overlapping clumps in rounds: what fits by random sequential addition, a short
@@ -167,8 +171,7 @@ class DrumRun:
                                      max_failures=pr["fill_max_failures"])
             self.clumps += scene.add_clumps(placed.spheres, m, self.pmat, self.mass,
                                             np.asarray(self.template["principal_inertia"]))
-            self.members = np.array([k for c in self.clumps for k in O.bodies[c].shape.members.keys()])
-            self.member_radii = np.array([O.bodies[int(k)].shape.radius for k in self.members])
+            self._bind_members()
             contact_model.use_clump_masses_for_damping()
             print(f"drum: fill round {rnd}: {len(self.clumps)}/{n} clumps ({placed.tries} tries)", flush=True)
             if len(self.clumps) == n:
@@ -177,115 +180,62 @@ class DrumRun:
         raise InputError(f"could place only {len(self.clumps)} of {n} particles in the drum "
                          f"(D={2 * self.drum_r} m, L={self.drum_l} m) in {pr['fill_rounds']} rounds")
 
-    # ------------------------------------------------------------------ checkpoint
-    def _identity(self) -> dict:
+    # ------------------------------------------------------------------ checkpoint (yade_scripts/checkpoint.py)
+    def identity(self) -> dict:
         """What a checkpoint must match to be resumed: the run's parameters, preset settings and seed."""
         return {"params": {k: float(self.params[k]) for k in PARAM_NAMES}, "run": int(self.params.get("run", 0)),
                 "preset": self.preset_name, "preset_settings": self.preset, "seed": self.seed,
                 "study": self.study.name}
 
     def save_checkpoint(self, force: bool = False) -> str | None:
-        """Every CHECKPOINT_EVERY_S wall seconds (between chunks, the scene at rest): the scene to
-        ``checkpoint-<iter>.yade.bin.gz``, then this run's state to checkpoint.json (atomic), then the older
-        scene file is removed, so the state always names a complete scene. Returns the scene file written."""
-        if not force and time.time() - self.t_checkpoint < CHECKPOINT_EVERY_S:
+        """Every checkpoint.EVERY_S wall seconds, or now (``force``); the scene file written, or None."""
+        if not force and time.time() - self.t_checkpoint < checkpoint.EVERY_S:
             return None
-        name = f"checkpoint-{O.iter}.yade.bin.gz"
-        t0 = time.time()
-        O.save(os.path.join(self.work, name))
-        self.checkpoint_cost_s = getattr(self, "checkpoint_cost_s", 0.0) + time.time() - t0
-        state = {"identity": self._identity(), "scene": name, "iter": O.iter, "time": O.time,
-                 "phase": self.phase, "phase_t0": self.phase_t0, "rows": self.rows, "flags": self.flags,
-                 "failure": self.failure, "t_settled": getattr(self, "t_settled", None),
-                 "t_steady": getattr(self, "t_steady", None), "steady": getattr(self, "steady", False),
-                 "wall_s": time.time() - self.t_wall0, "resumed": self.resumed, "wall_split": self.wall_split,
-                 "rolling_stats": self.rolling_stats,
-                 "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "save_s": time.time() - t0,
-                 "scene_bytes": os.path.getsize(os.path.join(self.work, name))}
-        run_files.write_json_atomic(os.path.join(self.work, CHECKPOINT_STATE), state)
-        self._remove_checkpoints(keep=name)
+        name = checkpoint.save(self.work, self.identity(), self.state, self.t_wall0)
         self.t_checkpoint = time.time()
         return name
-
-    def _remove_checkpoints(self, keep: str | None = None) -> None:
-        for f in os.listdir(self.work):
-            if f.startswith("checkpoint-") and f != keep:
-                os.remove(os.path.join(self.work, f))
-        if keep is None and os.path.exists(os.path.join(self.work, CHECKPOINT_STATE)):
-            os.remove(os.path.join(self.work, CHECKPOINT_STATE))
 
     def resume(self) -> bool:
         """Load the last checkpoint in ``<out>.partial`` if it belongs to this run; False if there is none
         usable (then the caller starts over). Samples after the checkpoint are dropped from timeseries.csv."""
-        path = os.path.join(self.work, CHECKPOINT_STATE)
-        try:
-            with open(path, encoding="utf-8") as f:
-                st = json.load(f)
-            scene_file = os.path.join(self.work, st["scene"])
-        except (OSError, ValueError, KeyError, TypeError):
+        found = checkpoint.load(self.work, self.identity(), before_load=self._setup)
+        if found is None:
             return False
-        if not os.path.exists(scene_file):
-            return False
-        if json.loads(json.dumps(self._identity())) != st.get("identity"):
-            print(f"drum: {path} is of other parameters or preset settings; starting over", flush=True)
-            return False
-        if st.get("phase") not in PHASES:
-            return False
-        self._setup()
-        O.reset()
-        try:
-            O.load(scene_file)
-        except Exception as exc:   # a damaged scene file: start over rather than fail the run
-            print(f"drum: cannot load {scene_file} ({exc}); starting over", flush=True)
-            return False
-        if O.iter != st["iter"]:
-            print(f"drum: {scene_file} holds iteration {O.iter}, not {st['iter']}; starting over", flush=True)
-            return False
+        self.state, wall_s, info = found
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.facets = list(self.rotation.ids)
         self.clumps = [b.id for b in O.bodies if b is not None and b.isClump]
-        self.members = np.array([k for c in self.clumps for k in O.bodies[c].shape.members.keys()])
-        self.member_radii = np.array([O.bodies[int(k)].shape.radius for k in self.members])
+        self._bind_members()
         self.sample_steps = max(1, int(round(self.preset["sample_interval"] / O.dt)))
-        self.rows, self.flags, self.failure = st["rows"], st["flags"], st["failure"]
-        self.phase, self.phase_t0 = st["phase"], st["phase_t0"]
-        for k in ("t_settled", "t_steady", "steady"):
-            if st.get(k) is not None:
-                setattr(self, k, st[k])
-        self.t_wall0 = time.time() - float(st["wall_s"])
-        self.rolling_stats = st.get("rolling_stats", {})
-        if "wall_split" in st:
-            self.wall_split.update(st["wall_split"])
-        else:                                         # a checkpoint written before the split was recorded
-            self.wall_split_from_iter = int(st["iter"])
-        self.resumed = list(st.get("resumed", [])) + [{"iter": O.iter, "time": O.time, "phase": self.phase,
-                                                        "checkpoint_date": st.get("date"),
-                                                        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]
+        self.t_wall0 = time.time() - wall_s
+        self.state.resumed = list(self.state.resumed) + [{"iter": O.iter, "time": O.time, "phase": self.state.phase,
+                                                          "checkpoint_date": info.get("date"),
+                                                          "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]
         ts = os.path.join(self.work, "timeseries.csv")
         if os.path.exists(ts):
             os.remove(ts)
-        for row in self.rows:
+        for row in self.state.rows:
             run_files.append_timeseries(self.work, row)
         frames_mod.drop_frames_after(self.work, O.iter)
         contact_model.bind_particles()
         if self.preset["rolling_model"] == "object":   # held torques are not part of the saved scene
             exec(self._object_rolling_command(), {"O": O})
-        print(f"drum: resumed from {st['scene']} (t = {O.time:.3f} s, phase {self.phase}, "
-              f"{len(self.rows)} samples kept)", flush=True)
+        print(f"drum: resumed from {info['scene']} (t = {O.time:.3f} s, phase {self.state.phase}, "
+              f"{len(self.state.rows)} samples kept)", flush=True)
         return True
 
     def _enter(self, phase: str) -> float:
         """Start ``phase`` (or continue it after a resume); its start time [s simulated]."""
-        if self.phase == phase and self.phase_t0 is not None:
-            return self.phase_t0
-        self.phase, self.phase_t0 = phase, O.time
+        if self.state.phase == phase and self.state.phase_t0 is not None:
+            return self.state.phase_t0
+        self.state.phase, self.state.phase_t0 = phase, O.time
         return O.time
 
     def run_phases(self) -> None:
         """The phases from the one under way (settle after a fresh build) to the end, or the first failure."""
         steps = {"settle": self.settle, "spinup": self.spin_up, "measure": self.measure}
-        for name in PHASES[PHASES.index(self.phase):]:
-            if self.failure is not None:
+        for name in PHASES[PHASES.index(self.state.phase):]:
+            if self.state.failure is not None:
                 return
             steps[name]()
 
@@ -321,18 +271,18 @@ class DrumRun:
                 self.last_surface = (pts, rad, fs)
             except Exception as exc:  # a bed the method cannot read is a result, not a crash
                 row.update(angle_deg=float("nan"), com_angle_deg=float("nan"))
-                self.flags.append(f"angle not measurable at t={O.time:.2f}: {exc}")
+                self.state.flags.append(f"angle not measurable at t={O.time:.2f}: {exc}")
         row["max_overlap_frac"] = self._max_overlap()
         if row["max_overlap_frac"] > self.preset["max_overlap_fraction"]:
             self._fail(f"overlap {row['max_overlap_frac']:.2f} r exceeds {self.preset['max_overlap_fraction']} r")
-        self.rows.append(row)
+        self.state.rows.append(row)
         run_files.append_timeseries(self.work, row)
         return row
 
     def _fail(self, reason: str) -> None:
         """Record a failure reason at this sample (several reasons are joined, none is lost)."""
         reason = f"{reason} at t={O.time:.3f} s"
-        self.failure = reason if self.failure is None else f"{self.failure}; {reason}"
+        self.state.failure = reason if self.state.failure is None else f"{self.state.failure}; {reason}"
 
     def _max_overlap(self) -> float:
         m = 0.0
@@ -351,13 +301,13 @@ class DrumRun:
         O.run(self.sample_steps, True)
         t1 = time.time()
         if self.preset["rolling_model"] == "object":
-            tot = self.rolling_stats.setdefault(phase, {})
+            tot = self.state.rolling_stats.setdefault(phase, {})
             for k, v in contact_model.take_object_rolling_stats().items():
                 tot[k] = tot.get(k, 0) + v
         row = self.sample(phase)
         self.progress(phase, target_time)
-        self.wall_split["engines_s"] += t1 - t0
-        self.wall_split["sampling_s"] += time.time() - t1
+        self.state.wall_split["engines_s"] += t1 - t0
+        self.state.wall_split["sampling_s"] += time.time() - t1
         self.save_checkpoint()
         return row
 
@@ -367,52 +317,52 @@ class DrumRun:
         self._enter("settle")
         ke_limit = 0.5 * self.mass * pr["settle_speed"] ** 2 * len(self.clumps)
         t_end = pr["settle_max_time"]
-        while self.failure is None:
+        while self.state.failure is None:
             row = self.run_chunk("settle", t_end + pr["spinup_max_time"] + pr["measure_max_time"])
             if O.time >= pr["settle_min_time"] and row.get("kinetic_energy", 0) < ke_limit:
                 break
             if O.time >= t_end:
-                self.flags.append(f"bed not settled at t={O.time:.2f} s (kinetic energy {row.get('kinetic_energy'):.3g} J)")
+                self.state.flags.append(f"bed not settled at t={O.time:.2f} s (kinetic energy {row.get('kinetic_energy'):.3g} J)")
                 break
-        self.t_settled = O.time
+        self.state.t_settled = O.time
 
     def spin_up(self) -> None:
         pr = self.preset
         self.rotation.angularVelocity = self.omega
         t0 = self._enter("spinup")
         win = max(2, int(round(pr["steady_window"] / pr["sample_interval"])))
-        self.steady = False
-        while self.failure is None:
+        self.state.steady = False
+        while self.state.failure is None:
             self.run_chunk("spinup", t0 + pr["spinup_max_time"] + pr["measure_max_time"])
-            ang = [r["angle_deg"] for r in self.rows if r["phase"] == "spinup"]
+            ang = [r["angle_deg"] for r in self.state.rows if r["phase"] == "spinup"]
             if O.time - t0 >= pr["spinup_min_time"] and len(ang) >= 2 * win:
                 if is_steady(ang[-2 * win:-win], ang[-win:], pr["steady_tol_deg"]):
-                    self.steady = True
+                    self.state.steady = True
                     break
             if O.time - t0 >= pr["spinup_max_time"]:
-                self.flags.append(f"no steady state within {pr['spinup_max_time']} s of rotation")
+                self.state.flags.append(f"no steady state within {pr['spinup_max_time']} s of rotation")
                 break
-        self.t_steady = O.time
+        self.state.t_steady = O.time
 
     def measure(self) -> None:
         pr = self.preset
         t0 = self._enter("measure")
-        while self.failure is None:
+        while self.state.failure is None:
             self.run_chunk("measure", t0 + pr["measure_max_time"])
-            ang = np.array([r["angle_deg"] for r in self.rows if r["phase"] == "measure"])
+            ang = np.array([r["angle_deg"] for r in self.state.rows if r["phase"] == "measure"])
             if O.time - t0 >= pr["measure_min_time"]:
                 if standard_error(ang) <= pr["target_se_deg"] or O.time - t0 >= pr["measure_max_time"]:
                     break
-        self.t_end = O.time
+        self.state.t_end = O.time
 
     # ------------------------------------------------------------------ record
     def _wall_split_summary(self) -> dict:
         """Where the wall time went [s], and this script's share of the stepping phases (sampling over
         engines + sampling): the project's overhead on YADE's C++ step loop."""
-        w = dict(self.wall_split, checkpoint_s=getattr(self, "checkpoint_cost_s", 0.0))
+        w = dict(self.state.wall_split, checkpoint_s=self.state.checkpoint_cost_s)
         stepping = w["engines_s"] + w["sampling_s"]
         w["sampling_share"] = w["sampling_s"] / stepping if stepping > 0 else None
-        since = getattr(self, "wall_split_from_iter", None)
+        since = self.state.wall_split_from_iter
         w["covers"] = "the whole run" if since is None else f"the run from iteration {since} on (resumed)"
         return w
 
@@ -422,41 +372,28 @@ class DrumRun:
         if self.preset["rolling_model"] != "object":
             return None
         out = {}
-        for phase, t in self.rolling_stats.items():
+        for phase, t in self.state.rolling_stats.items():
             out[phase] = dict(t, share_capped=t["capped"] / t["particles"] if t.get("particles") else None,
                               applied_over_demanded=t["applied_Nm"] / t["demanded_Nm"] if t.get("demanded_Nm") else None)
         return out
 
     def finish(self, yade_batch: str) -> int:
-        pr = self.preset
-        meas = [r for r in self.rows if r["phase"] == "measure"]
-        ang = np.array([r.get("angle_deg", np.nan) for r in meas], dtype=float)
-        com = np.array([r.get("com_angle_deg", np.nan) for r in meas], dtype=float)
-        wall_ratio = float(np.nanmean([r["wall_rotation_ratio"] for r in meas])) if meas else float("nan")
-        flags = list(self.flags)
-        if meas and wall_ratio < pr["slip_ratio"]:
-            flags.append(f"bed slips on the wall: wall-layer rotation {wall_ratio:.2f} of the drum's")
-        fin = ang[np.isfinite(ang)]
-        if meas and len(fin) < 0.8 * len(ang):
-            flags.append("free surface unreadable in more than 20 % of samples")
-        status = "failed" if self.failure else ("inconsistent" if flags else "ok")
+        pr, st = self.preset, self.state
+        meas = run_stats.measuring_rows(st.rows)
+        flags = run_stats.run_flags(st.rows, st.flags, pr["slip_ratio"])
+        status = run_stats.run_status(st.failure, flags)
+        angle, com_angle = run_stats.angle_statistics(st.rows)
         summary = {
             "schema": run_files.SUMMARY_SCHEMA,
-            "status": status, "failure": self.failure, "flags": flags,
+            "status": status, "failure": st.failure, "flags": flags,
             "run": int(self.params.get("run", 0)), "description": self.params.get("description", ""),
             "preset": self.preset_name, "study": self.study.name, "seed": self.seed,
             "params": {k: float(self.params[k]) for k in PARAM_NAMES},
             "preset_settings": pr,
-            "angle": {"mean_deg": float(np.mean(np.abs(fin))) if len(fin) else None,
-                      "std_deg": float(np.std(np.abs(fin), ddof=1)) if len(fin) > 1 else None,
-                      "se_deg": standard_error(np.abs(fin)) if len(fin) > 1 else None,
-                      "n_samples": int(len(fin)), "method": "free-surface line fit, central 60 % of chord"},
-            "com_angle": {"mean_deg": float(np.nanmean(np.abs(com))) if len(com) else None,
-                          "std_deg": float(np.nanstd(np.abs(com), ddof=1)) if len(com) > 1 else None,
-                          "method": "bed centre of mass about the axis, from the downward vertical"},
-            "wall_rotation_ratio": wall_ratio,
-            "phases": {"settled_s": getattr(self, "t_settled", None), "steady_s": getattr(self, "t_steady", None),
-                       "end_s": O.time, "steady_reached": getattr(self, "steady", False)},
+            "angle": angle, "com_angle": com_angle,
+            "wall_rotation_ratio": run_stats.wall_rotation_ratio(st.rows),
+            "phases": {"settled_s": self.state.t_settled, "steady_s": self.state.t_steady,
+                       "end_s": O.time, "steady_reached": self.state.steady},
             "dt": O.dt, "rayleigh_time": self.rayleigh, "steps": O.iter,
             "rolling_lever_factor": self.rolling_lever_factor,
             "n_particles": len(self.clumps), "n_spheres": len(self.members),
@@ -465,26 +402,26 @@ class DrumRun:
             "yade_version": yade_version(), "host": socket.gethostname(),
             "machine": f"{platform.machine()} {os.cpu_count()} cores", "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "job": yade_batch,
-            "resumed_from": self.resumed,
-            "checkpoint_wall_s": getattr(self, "checkpoint_cost_s", 0.0),
+            "resumed_from": self.state.resumed,
+            "checkpoint_wall_s": self.state.checkpoint_cost_s,
             "wall_split": self._wall_split_summary(),
             "object_rolling": self._rolling_summary(),
         }
-        if self.failure is None:
-            pts, rad, fs = getattr(self, "last_surface", (None, None, None))
-            if pts is not None:
+        if self.state.failure is None:
+            if self.last_surface is not None:
+                pts, rad, fs = self.last_surface
                 run_files.write_snapshot(os.path.join(self.work, "snapshot.csv.gz"), pts, rad,
                                        np.repeat(np.arange(len(self.clumps)), len(pts) // len(self.clumps)))
                 title = (f"run {summary['run']}: {summary['angle']['mean_deg']:.1f} deg "
                          f"(+- {summary['angle']['std_deg'] or 0:.1f}), t = {O.time:.2f} s, {status}")
                 angle_mod.draw_cross_section(pts, rad, self.drum_r, fs, os.path.join(self.work, "cross_section.png"),
                                              title=title)
-        self._remove_checkpoints()
+        checkpoint.remove(self.work)
         offsets, radii = _member_offsets(self.clumps)
         packed = frames_mod.pack_frames(self.work, offsets, radii)
-        summary["frames"] = {"file": frames_mod.FRAMES_FILE, "n_frames": len(self.rows),
+        summary["frames"] = {"file": frames_mod.FRAMES_FILE, "n_frames": len(self.state.rows),
                              "bytes": os.path.getsize(packed)} if packed else None
-        if packed and self.failure is None and meas:
+        if packed and self.state.failure is None and meas:
             try:                     # a bed whose flow cannot be read is a result, not a crash of the run
                 summary["flow"] = flow_summary(frames_mod.read_frames(packed), self.drum_r, self.drum_l)
             except (InputError, ValueError) as exc:

@@ -78,6 +78,7 @@ def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
             row[f"{p}"] = float(r["phi"]) if ok else math.nan
             row[f"{p}_se"] = float(r["phi_se"]) if ok else math.nan
             row[f"{p}_flags"] = short_flags(str(r["status"]), str(r["reason"])) if ok else "pending"
+            row[f"{p}_com"] = float(r["com_angle"]) if ok else math.nan
         for key, coh, lever, _ in LIGGGHTS_CODES:
             s, state = liggghts_summary(study, run, coh, lever)
             a = (s or {}).get("angle") or {}
@@ -87,9 +88,14 @@ def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
             row[f"{key}_flags"] = (short_flags(s["status"], "; ".join(s.get("flags") or [])) if s is not None
                                    else state)
             if s is not None:
+                row[f"{key}_com"] = (s.get("com_angle") or {}).get("mean_deg")
+                row[f"{key}_com_sd"] = (s.get("com_angle") or {}).get("std_deg")
                 row[f"{key}_wall_ratio"] = s.get("wall_rotation_ratio")
                 row[f"{key}_cpu_s_per_sim_s"] = s.get("turning_cpu_s_per_simulated_s")
                 row[f"{key}_wall_s"] = s.get("wall_time_s")
+                row[f"{key}_cpu_s"] = s.get("cpu_time_s")
+                row[f"{key}_end_s"] = (s.get("phases") or {}).get("end_s")
+                row[f"{key}_date"] = s.get("date")
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -174,6 +180,16 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         cen = {k: float(np.mean([t.loc[27, k], t.loc[28, k]])) for k in keys}
         out.append("| centre, mean of runs 27 and 28 (angle) | " + " | ".join(
             "-" if not math.isfinite(cen[k]) else f"{cen[k]:.2f}" for k in keys) + " |")
+    out += ["", "## LIGGGHTS points: bed and cost (one process, nice 19, beside the CCD's two YADE jobs)", "",
+            "| point | variant | COM angle (sd) | wall layer / drum | simulated s | wall s | CPU s | CPU s per simulated s (turning) | finished |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for key, _, _, lab in LIGGGHTS_CODES:
+        if f"{key}_wall_s" not in df:
+            continue
+        for _, r in df[np.isfinite(df[f"{key}_wall_s"].astype(float))].iterrows():
+            out.append(f"| {int(r['run'])} | {lab} | {r[f'{key}_com']:.2f} ({r[f'{key}_com_sd']:.2f}) | "
+                       f"{r[f'{key}_wall_ratio']:.2f} | {r[f'{key}_end_s']:.2f} | {r[f'{key}_wall_s']:.0f} | "
+                       f"{r[f'{key}_cpu_s']:.0f} | {r[f'{key}_cpu_s_per_sim_s']:.1f} | {r[f'{key}_date']} |")
     return "\n".join(out) + "\n"
 
 

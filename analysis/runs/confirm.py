@@ -1,7 +1,7 @@
 """Confirmation runs: simulate the calibrated parameter sets again and put them beside the experiment.
 
 ``make confirm`` -> ``python3 -m analysis confirm``: fit the response surface to the preset's finished runs
-(the report's fit, analysis.report.document.fit_surface), invert it at the experimental angle (analysis.stats.calibration,
+(the report's fit, analysis.results.surface_fit.fit_surface), invert it at the experimental angle (analysis.stats.calibration,
 the report's seed and starts, so the sets are the report's tables), take the ``n_sets`` first sets (those
 nearest the design centre, then those with the narrowest prediction interval), and run each once with the drum model through the same safe launcher as ``make ccd``
 (yade_scripts/yade_job.py, a job table parsed without eval). Set k (1-based) is run id 900 + k (its seed

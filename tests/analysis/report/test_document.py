@@ -12,7 +12,9 @@ import pytest
 
 from analysis.stats import paper
 from analysis.cli.main import main
-from analysis.report.document import fit_surface, run_ranges, write_report
+from analysis.report.document import write_report
+from analysis.report.markdown import run_ranges
+from analysis.results.surface_fit import fit_surface
 from analysis.results.runs_table import collect
 from tests.synthetic.fake_runs import PRESET, T2, make_study, table2_runs, write_fake_run
 

@@ -1,6 +1,6 @@
 """analysis.stats.intervals: run ids as ranges (the report's 'missing: 3-10' and sbatch's --array=2-4,7)."""
 from analysis.stats.intervals import contiguous_ranges
-from analysis.report.document import run_ranges
+from analysis.report.markdown import run_ranges
 from analysis.runs.slurm import array_spec
 
 

@@ -1,0 +1,51 @@
+"""Markdown helpers of the report: numbers, p-values, run ranges, tables, a surface in matrix form."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from analysis.stats.intervals import contiguous_ranges
+
+
+def _f(v, fmt: str = ".2f", none: str = "-") -> str:
+    """Format a number, '-' for None/NaN."""
+    try:
+        if v is None or not np.isfinite(float(v)):
+            return none
+    except (TypeError, ValueError):
+        return str(v)
+    return format(float(v), fmt)
+
+
+def _p(v) -> str:
+    if v is None or not np.isfinite(v):
+        return "-"
+    return f"{v:.3f}" if v >= 1e-3 else f"{v:.1e}"
+
+
+def run_ranges(runs: Sequence[int]) -> str:
+    """[2, 3, 4, 7] -> '2-4, 7'."""
+    return ", ".join(contiguous_ranges(runs)) or "none"
+
+
+def md_table(headers: Sequence[str], rows: Sequence[Sequence], align: str | None = None) -> list[str]:
+    """Markdown table lines; ``align`` one char per column: l, r or c."""
+    align = align or "l" + "r" * (len(headers) - 1)
+    sep = {"l": "---", "r": "---:", "c": ":---:"}
+    out = ["| " + " | ".join(map(str, headers)) + " |", "| " + " | ".join(sep[a] for a in align) + " |"]
+    out += ["| " + " | ".join(str(c).replace("|", "/") for c in r) + " |" for r in rows]
+    return out
+
+
+def matrix_text(b0: float, b: np.ndarray, B: np.ndarray, name: str = "Phi") -> str:
+    """The paper's matrix notation Phi = b0 + X'b + X'BX as an aligned text block."""
+    k = len(b)
+    lines = []
+    for i in range(k):
+        lead = f"{name} = {b0:.3f} + X' " if i == k // 2 else " " * len(f"{name} = {b0:.3f} + X' ")
+        mid = " + X' " if i == k // 2 else "      "
+        tail = " X" if i == k // 2 else "  "
+        row = " ".join(f"{v:7.3f}" for v in B[i])
+        lines.append(f"{lead}[{b[i]:7.3f} ]{mid}[{row} ]{tail}")
+    return "\n".join(lines)

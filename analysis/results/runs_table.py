@@ -220,18 +220,10 @@ def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None 
 
 
 def write_results(df: pd.DataFrame, path: str | Path) -> Path:
-    """Write ``df`` as CSV atomically (temporary file in the same folder, then rename)."""
+    """Write ``df`` as CSV atomically (analysis.study.run_files.write_text_atomic: temporary file, fsync, rename)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f"{p.name}.tmp{os.getpid()}")
-    try:
-        df.to_csv(tmp, index=False, float_format="%.10g")
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, p)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    run_files.write_text_atomic(str(p), df.to_csv(index=False, float_format="%.10g"))
     return p
 
 

@@ -295,7 +295,8 @@ class PointRun:
         t0 = time.time()
         with open(os.path.join(self.work, f"err.seg{k:02d}"), "wb") as err_file:
             proc = subprocess.Popen(args, cwd=self.work, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                    stderr=err_file, preexec_fn=_die_with_parent)
+                                    stderr=err_file, preexec_fn=_die_with_parent, start_new_session=True)
+        _nice_autogroup(proc.pid, self.nice)
         rusage, stop, status = None, False, None
         try:
             while True:
@@ -489,6 +490,18 @@ class PointRun:
         run_files.write_summary(self.work, summary)
         run_files.publish(self.work, self.final)
         return run_files.read_summary(self.final)
+
+
+def _nice_autogroup(pid: int, nice: int) -> None:
+    """With the kernel's autogroup scheduling (``/proc/sys/kernel/sched_autogroup_enabled`` = 1), ``nice`` only
+    orders processes within one session: a process in its own session gets a whole session's share of the CPU
+    whatever its nice level. LIGGGHTS is started in a session of its own (``start_new_session``), and that
+    session's autogroup is given the same nice level, so it takes only what the other sessions leave."""
+    try:
+        with open(f"/proc/{pid}/autogroup", "w", encoding="ascii") as f:
+            f.write(str(int(nice)))
+    except OSError:
+        pass
 
 
 def _die_with_parent() -> None:

@@ -17,20 +17,12 @@ from analysis.study import run_files
 from analysis.study.definition import load_study
 from analysis.study.jobtable import read_jobtable
 from tests.synthetic.fake_runs import PRESET, STUDY, table2_runs
-from tests.synthetic.fake_runs import make_study as _make_study
-
-
-def make_study(tmp_path):
-    """The fake-runs study copy plus the clump template (the preset check reads it)."""
-    import shutil
-    d = _make_study(tmp_path)
-    shutil.copy(STUDY / "clump_template.json", d / "clump_template.json")
-    return d
+from tests.synthetic.fake_runs import make_study
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory):
-    d = make_study(tmp_path_factory.mktemp("confirm"))
+    d = make_study(tmp_path_factory.mktemp("confirm"), template=True)
     table2_runs(d)
     return d
 
@@ -87,7 +79,7 @@ def test_transfer_sets_come_from_table2_whatever_the_preset_has_run(tmp_path, mo
     from analysis.stats import paper
     from analysis.stats.calibration import calibrate
     from analysis.report.document import write_report
-    d = make_study(tmp_path)                                  # no run at all
+    d = make_study(tmp_path, template=True)                                  # no run at all
     with pytest.raises(InputError, match="no response surface yet"):
         confirm.calibrated_sets(str(d), PRESET, 1)
     sets, meta = confirm.calibrated_sets(str(d), PRESET, 2, source="table2")

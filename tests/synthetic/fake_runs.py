@@ -30,11 +30,12 @@ def tiny_png(path: Path, rgb=(200, 160, 60), size: int = 8) -> None:
                      chunk(b"IEND", b""))
 
 
-def make_study(tmp_path: Path) -> Path:
-    """A copy of the acerola study (study.toml + table2.csv) with an empty runs folder."""
+def make_study(tmp_path: Path, template: bool = False) -> Path:
+    """A copy of the acerola study (study.toml + table2.csv, ``template``: + the clump template, which a
+    preset check reads) with an empty runs folder."""
     d = tmp_path / "study"
     d.mkdir()
-    for name in ("study.toml", "table2.csv"):
+    for name in ("study.toml", "table2.csv") + (("clump_template.json",) if template else ()):
         shutil.copy(STUDY / name, d / name)
     return d
 

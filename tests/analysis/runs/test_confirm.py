@@ -15,21 +15,13 @@ from analysis.errors import InputError
 from analysis.study.jobtable import read_jobtable, write_jobtable
 from analysis.study.definition import load_study
 
-from tests.synthetic.fake_runs import PRESET, STUDY, table2_runs
-from tests.synthetic.fake_runs import make_study as _make_study
-
-
-def make_study(tmp_path):
-    """test_results' study copy plus the clump template (the preset check reads it)."""
-    import shutil
-    d = _make_study(tmp_path)
-    shutil.copy(STUDY / "clump_template.json", d / "clump_template.json")
-    return d
+from tests.synthetic.fake_runs import PRESET, table2_runs
+from tests.synthetic.fake_runs import make_study
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory):
-    d = make_study(tmp_path_factory.mktemp("confirm"))
+    d = make_study(tmp_path_factory.mktemp("confirm"), template=True)
     table2_runs(d)
     return d
 
@@ -64,7 +56,7 @@ def test_job_rows_parse_back_to_the_sets(study_dir):
 
 
 def test_no_surface_and_bad_counts_are_one_line_errors(tmp_path):
-    d = make_study(tmp_path)
+    d = make_study(tmp_path, template=True)
     with pytest.raises(InputError, match="no response surface yet"):
         confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False)
     with pytest.raises(InputError, match="--sets 0"):

@@ -16,15 +16,13 @@ from analysis.runs.batch_runner import PipelineLock
 from analysis.study import run_files
 from analysis.study.definition import load_study
 from analysis.study.jobtable import read_jobtable
-from tests.synthetic.fake_runs import PRESET, STUDY, table2_runs
-from tests.synthetic.fake_runs import make_study
+from tests.synthetic.fake_runs import PRESET, STUDY
+from tests.synthetic.fake_runs import make_study, table2_study
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory):
-    d = make_study(tmp_path_factory.mktemp("confirm"), template=True)
-    table2_runs(d)
-    return d
+    return table2_study(tmp_path_factory.mktemp("confirm"))
 
 
 def fake_launcher(tmp_path):

@@ -89,3 +89,10 @@ def table2_runs(study_dir: Path, skip=(), failed=(21,)) -> None:
         status = "failed" if r.run in failed else ("inconsistent" if r.inconsistent else "ok")
         flags = ["bed slips on the wall: wall-layer rotation 0.31 of the drum's"] if status == "inconsistent" else []
         write_fake_run(study_dir, r.run, r.phi, r.phi_sd, status, flags)
+
+
+def table2_study(folder: Path) -> Path:
+    """A study copy (with its clump template) holding every Table 2 run as a fake YADE run."""
+    d = make_study(folder, template=True)
+    table2_runs(d)
+    return d

@@ -15,15 +15,13 @@ from analysis.errors import InputError
 from analysis.study.jobtable import read_jobtable, write_jobtable
 from analysis.study.definition import load_study
 
-from tests.synthetic.fake_runs import PRESET, table2_runs
-from tests.synthetic.fake_runs import make_study
+from tests.synthetic.fake_runs import PRESET
+from tests.synthetic.fake_runs import make_study, table2_study
 
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory):
-    d = make_study(tmp_path_factory.mktemp("confirm"), template=True)
-    table2_runs(d)
-    return d
+    return table2_study(tmp_path_factory.mktemp("confirm"))
 
 
 def test_sets_lie_on_the_target_level_inside_the_design_box(study_dir):

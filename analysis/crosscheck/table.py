@@ -172,10 +172,25 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
             out.append(f"| {lab} | {c['n']} ({', '.join(map(str, c['runs']))}) | {c['mean']:+.2f} | {c['rmse']:.2f} |")
     out += ["", "## Effects of the axial pairs (deg, high minus low level)", "",
             "| pair | " + " | ".join(lab for _, lab in cols) + " |", "|---|" + "---:|" * len(cols)]
+    t = df.set_index("run")
+
+    def se_of(run, k):
+        c = f"{k}_se"
+        return float(t.loc[run, c]) if c in t and run in t.index else math.nan
+
     for name, lo, hi in (("mu_r 0.004 -> 0.246 (runs 23 -> 24)", 23, 24), ("mu_s 0.018 -> 0.982 (runs 21 -> 22)", 21, 22)):
         e = pair_effects(df, lo, hi, keys)
-        out.append(f"| {name} | " + " | ".join("-" if not math.isfinite(e[k]) else f"{e[k]:+.2f}" for k in keys) + " |")
-    t = df.set_index("run")
+        cells = []
+        for k in keys:
+            se = math.hypot(se_of(lo, k), se_of(hi, k))
+            cells.append("-" if not math.isfinite(e[k]) else f"{e[k]:+.2f}" + (f" ± {se:.2f}" if math.isfinite(se) else ""))
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+        com = [f"{k}_com" for k in keys if f"{k}_com" in df]
+        if lo == 23 and com:
+            ec = pair_effects(df, lo, hi, com)
+            out.append("| same, COM angle | " + " | ".join(
+                "-" if f"{k}_com" not in ec or not math.isfinite(ec[f"{k}_com"]) else f"{ec[f'{k}_com']:+.2f}"
+                for k in keys) + " |")
     if 27 in t.index and 28 in t.index:
         cen = {k: float(np.mean([t.loc[27, k], t.loc[28, k]])) for k in keys}
         out.append("| centre, mean of runs 27 and 28 (angle) | " + " | ".join(

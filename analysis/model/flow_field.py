@@ -34,6 +34,7 @@ import numpy as np
 
 from analysis.errors import InputError
 from analysis.study.frames import Frames, frame_spheres, quat_to_matrix
+from analysis.model.angle import free_surface_angle
 
 D_P = 7.83e-3            # particle diameter used to express depths [m] (the paper's acerola residue)
 CELL = 5.0e-3            # default grid cell [m]
@@ -96,7 +97,6 @@ def mean_free_surface(frames: Frames, indices: np.ndarray, drum_radius: float) -
     """Mean of the per-frame free-surface lines of :func:`analysis.model.angle.free_surface_angle` (member
     spheres of frames ``indices``; mean signed angle [deg] and mean offset [m]); frames it cannot read
     are skipped; InputError if none can be read."""
-    from analysis.model.angle import free_surface_angle
 
     angles, offsets = [], []
     for k in indices:

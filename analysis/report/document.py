@@ -18,19 +18,23 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from analysis.errors import InputError
+from analysis.report import figures
+from analysis.report.figures import diagnosis_residuals_figure, most_significant_factors
+from analysis.report.markdown import _f, _p, matrix_text, md_table, run_ranges
+from analysis.report.run_inspection import default_out, inspect_run, is_current
+from analysis.report.runs_figures import _plt, _save, cross_section_sheet, parity_edem, timeseries_sheet
+from analysis.results.residual_loop import regress_residual
+from analysis.results.surface_fit import ALPHA, factor_ranking, fit_surface, PAPER_REMOVED_WHY, SurfaceResult
 from analysis.stats import paper
+from analysis.stats.calibration import calibrate, prediction_interval
+from analysis.stats.diagnosis import min_runs, run_diagnosis
+from analysis.stats.response_surface import matrix_form, read_runs_csv
+from analysis.study import run_files
+from analysis.study.definition import load_study, Study
 
 from analysis.results import runs_table as results
 
-from analysis.study import run_files
-from analysis.errors import InputError
-from analysis.report.figures import diagnosis_residuals_figure
-from analysis.report.markdown import _f, _p, matrix_text, md_table, run_ranges
-from analysis.report.runs_figures import _plt, _save, cross_section_sheet, parity_edem, timeseries_sheet
-from analysis.results.surface_fit import ALPHA, PAPER_REMOVED_WHY, SurfaceResult, factor_ranking, fit_surface
-from analysis.report.run_inspection import default_out, inspect_run, is_current
-from analysis.stats.response_surface import matrix_form, read_runs_csv
-from analysis.study.definition import Study, load_study
 
 
 
@@ -144,7 +148,6 @@ def section_table2(c: Context) -> list[str]:
 
 def section_residual(c: Context) -> list[str]:
     """diff = YADE - EDEM regressed on each coded factor (analysis.results.residual_loop)."""
-    from analysis.results.residual_loop import regress_residual
     d = c.m[np.isfinite(c.m["phi"]) & np.isfinite(c.m["edem_phi"])]
     if len(d) < 3:
         return []
@@ -265,7 +268,6 @@ def section_ranking(c: Context) -> list[str]:
 
 
 def section_calibration(c: Context, n_starts: int) -> tuple[list[str], object]:
-    from analysis.stats.calibration import calibrate
     lines = [f"## Calibrated parameter sets (surface = {c.target:g} deg)", ""]
     if c.surface.fit is None:
         return lines + ["Not available: no response surface was fitted.", ""], None
@@ -299,7 +301,6 @@ def section_calibration(c: Context, n_starts: int) -> tuple[list[str], object]:
 
 
 def _confirm_rows(c: Context, conf: pd.DataFrame, fit) -> list[list[str]]:
-    from analysis.stats.calibration import prediction_interval
     rows = []
     for _, r in conf.iterrows():
         if r["status"] == "missing" or not np.isfinite(r["phi"]):
@@ -382,7 +383,6 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
 
     Writes ``diagnosis.json`` (and ``residuals_before_after.png``) into the report folder when
     enough runs exist for the full quadratic to be fitted and tested."""
-    from analysis.stats.diagnosis import min_runs, run_diagnosis
     import json
     k = len(c.study.factor_keys)
     need = min_runs(k)
@@ -459,7 +459,6 @@ def _picks(c: Context) -> list[tuple[str, int, float, Path | None]]:
 
 
 def make_figures(c: Context) -> None:
-    from analysis.report import figures
     out = c.out
     names = {f.key: f.name for f in c.study.factors}
     p = parity_edem(c.m, out / "parity_yade_edem.png", c.target)
@@ -489,7 +488,6 @@ def section_figures(c: Context) -> list[str]:
         lines += [f"![Pareto]({F['pareto']})", "", "Standardized effects |t| of the full quadratic (before "
                   f"elimination); dashed = t critical at p = {ALPHA:g}.", ""]
     if "contour" in F:
-        from analysis.report.figures import most_significant_factors
         pair = most_significant_factors(c.surface.fit, 2)
         lines += [f"![contour]({F['contour']})", "", f"Reduced surface over the two dominant factors here "
                   f"({', '.join(pair)}), the others at 0; red = the {c.target:g} deg contour.", ""]

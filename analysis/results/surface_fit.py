@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 
 from analysis.errors import InputError
+from analysis.stats.response_surface import Fit, fit_quadratic, fit_terms, quadratic_terms, select_runs, term_factors
 from analysis.results import runs_table as results
-from analysis.stats.response_surface import Fit, fit_quadratic, fit_terms, quadratic_terms, select_runs
 
 ALPHA = 0.1                           # paper: terms with p > 0.1 neglected
 
@@ -73,7 +73,6 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
 
 def factor_ranking(fit: Fit) -> list[tuple[str, float, str]]:
     """(factor, largest |t| of a term containing it, that term), most significant first."""
-    from analysis.stats.response_surface import term_factors
     t = {k: abs(v) for k, v in fit.tvalues().items() if k != "Intercept"}
     out = []
     for f in fit.factors:

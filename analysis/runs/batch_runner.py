@@ -32,6 +32,7 @@ from analysis.errors import InputError
 from analysis.paths import BATCH, DRUM, LAUNCHER, ROOT
 from analysis.study import run_files
 from analysis.study.jobtable import read_jobtable, write_jobtable
+from analysis.study import run_check
 
 @dataclass
 class RunState:
@@ -52,7 +53,6 @@ def folder_states(runs: list[tuple[int, str]], verify: bool = False) -> list[Run
     """Where each (run id, folder) stands: done (a valid summary; ``verify``: every file checked,
     analysis.study.run_check), running (its ``.partial`` has progress and its job holds the run's lock) or
     pending (never started, or interrupted: its next job resumes it from its last checkpoint)."""
-    from analysis.study import run_check
     out = []
     for r, folder in runs:
         summ = run_files.read_summary(folder)

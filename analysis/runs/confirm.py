@@ -26,11 +26,16 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.study import run_files
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
-from analysis.runs.batch_runner import PipelineLock, folder_states, run_batch, stop_leftover_jobs
-from analysis.study.jobtable import PARAM_COLUMNS, number_cell, quote_name
+from analysis.report.document import write_report
+from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
+from analysis.stats.calibration import calibrate
+from analysis.study import run_files
+from analysis.study.definition import check_range, load_study
+from analysis.study.jobtable import number_cell, PARAM_COLUMNS, quote_name
+from analysis.study.presets import preset_settings
+from analysis.report import document as report
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -49,8 +54,6 @@ def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 10
 
     ``source``: "preset" = the surface fitted to the preset's own runs; "table2" = the refit of the
     paper's Table 2 (EDEM), whatever the preset has run."""
-    from analysis.report import document as report
-    from analysis.stats.calibration import calibrate
     check_source(source)
     c = report.build_context(study_dir, preset)
     if source == "table2":
@@ -84,7 +87,6 @@ def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: in
              source: str = "preset", replicates: int = 1) -> list[dict[str, str]]:
     """Job-table rows of the sets: description confirmKK[rRR] (transfer...), run 900 (950) + k (+ 1000 (r - 1)),
     physical values, out. Replicates differ only in run id, hence seed, hence fill."""
-    from analysis.study.definition import check_range
     prefix, base = check_source(source)
     rows = []
     ref = os.path.relpath(study_dir)
@@ -106,7 +108,6 @@ def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: in
 
 
 def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, source: str = "preset") -> dict:
-    from analysis.study.definition import load_study
     prefix, base = check_source(source)
     study = load_study(study_dir)
     path = Path(study_dir) / "runs" / preset / f"{prefix}.json"
@@ -131,8 +132,6 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     the batch runner of ``make ccd`` (analysis.runs.batch_runner: the preset's lock, signals, process group),
     rewrite the report; 0 ok, 1 a run failed. ``launcher``: the job executable (tests pass a stand-in)."""
     out = sys.stdout if out is None else out
-    from analysis.study.presets import preset_settings
-    from analysis.study.definition import load_study
     for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads), ("--replicates", replicates)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InputError(f"{flag} {v!r}: must be an integer >= 1")
@@ -167,6 +166,5 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
             phi = (s.get("angle") or {}).get("mean_deg")
             print(f"[confirm] {name}: YADE {phi:.2f} deg (experiment {plan['target_deg']:g})", file=out, flush=True)
     if report:
-        from analysis.report.document import write_report
         print(f"[confirm] report: {write_report(study_dir, preset)}", file=out, flush=True)
     return 1 if failed else 0

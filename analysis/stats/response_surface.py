@@ -17,6 +17,7 @@ import pandas as pd
 from statsmodels.regression.linear_model import OLS
 
 from analysis.errors import InputError
+from analysis.stats.intervals import contiguous_ranges
 
 FACTOR_RE = re.compile(r"^x(\d+)$")
 
@@ -233,7 +234,6 @@ def require_response(df: pd.DataFrame, response: str, where: str = "data") -> No
     if not bad.any():
         return
     if "run" in df.columns:
-        from analysis.stats.intervals import contiguous_ranges
         spec = ",".join(contiguous_ranges(df.loc[bad, "run"]))
         raise InputError(f"{where}: no {response} for run(s) {spec.replace(',', ', ')}: leave them out with "
                          f"--exclude {spec}")

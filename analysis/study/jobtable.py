@@ -17,6 +17,8 @@ from typing import Any
 import pandas as pd
 
 from analysis.errors import InputError
+from analysis.study.definition import check_range
+from analysis.study.run_files import write_text_atomic
 
 PARAM_COLUMNS = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                  "interface_energy", "poisson_ratio")
@@ -48,7 +50,6 @@ def number_cell(value: Any, what: str) -> str:
 def jobtable_rows(study, design: pd.DataFrame, preset: str = "paper", threads: int = 1,
                   study_ref: str | None = None) -> list[dict[str, str]]:
     """Rows (column -> cell text) for the design's runs; physical values in SI."""
-    from analysis.study.definition import check_range
     if study.presets and preset not in study.presets:
         raise InputError(f"{study.path}: unknown preset {preset!r} (presets: {', '.join(study.presets)})")
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
@@ -75,7 +76,6 @@ def write_jobtable(path: str | Path, rows: list[dict[str, str]]) -> None:
     widths = {c: max(len(c), *(len(r[c]) for r in rows)) for c in cols}
     lines = ["  ".join(c.ljust(widths[c]) for c in cols).rstrip()]
     lines += ["  ".join(r[c].ljust(widths[c]) for c in cols).rstrip() for r in rows]
-    from analysis.study.run_files import write_text_atomic
     write_text_atomic(str(path), "\n".join(lines) + "\n")
 
 

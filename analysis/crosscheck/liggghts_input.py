@@ -124,6 +124,7 @@ class Case:
     k_pw: float
     settings: dict = field(repr=False)
     lever: str = "rstar"
+    insert_time: float = INSERT_TIME_S   # s over which the clumps are inserted (tests shorten it)
 
     @property
     def rolling_coefficients(self) -> tuple[float, float]:
@@ -149,14 +150,14 @@ class Case:
 
     @property
     def insert_steps(self) -> int:
-        """Steps of the insertion segment: a whole number of samples covering INSERT_TIME_S + 2 events."""
-        need = INSERT_TIME_S + 2 * self.insert_every * self.dt
+        """Steps of the insertion segment: a whole number of samples covering insert_time + 2 events."""
+        need = self.insert_time + 2 * self.insert_every * self.dt
         return self.sample_steps * int(math.ceil(need / (self.sample_steps * self.dt)))
 
     @property
     def particle_rate(self) -> float:
-        """Clumps per second so that all are inserted within INSERT_TIME_S."""
-        return self.n_particles / INSERT_TIME_S
+        """Clumps per second so that all are inserted within insert_time."""
+        return self.n_particles / self.insert_time
 
     @property
     def label(self) -> str:

@@ -24,7 +24,7 @@ def _liggghts(folder, name):
 
 def test_fill_sample_and_turn_with_the_generated_input(tmp_path):
     case = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
-    case = dataclasses.replace(case, n_particles=24)
+    case = dataclasses.replace(case, n_particles=24, insert_time=0.1)
     for name, text in li.case_files(case).items():
         (tmp_path / name).write_text(text)
     (tmp_path / "dumps").mkdir()
@@ -62,7 +62,7 @@ from analysis.study.definition import load_study
 case = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
 short = dict(case.settings, settle_speed=0.05, settle_max_time=0.7, spinup_min_time=0.2, spinup_max_time=0.4,
              steady_window=0.08, measure_min_time=0.12, measure_max_time=0.2)
-case = dataclasses.replace(case, n_particles=24, settings=short)
+case = dataclasses.replace(case, n_particles=24, settings=short, insert_time=0.1)
 print(runner.run_point(case, sys.argv[1])["status"])
 """
 

@@ -79,8 +79,10 @@ def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
             row[f"{p}_se"] = float(r["phi_se"]) if ok else math.nan
             row[f"{p}_flags"] = short_flags(str(r["status"]), str(r["reason"])) if ok else "pending"
             row[f"{p}_com"] = float(r["com_angle"]) if ok else math.nan
-        for key, coh, lever, _ in LIGGGHTS_CODES:
+        for j, (key, coh, lever, _) in enumerate(LIGGGHTS_CODES):
             s, state = liggghts_summary(study, run, coh, lever)
+            if j > 0 and state == "pending":     # the variants are run at one or two points only
+                state = ""
             a = (s or {}).get("angle") or {}
             ok = s is not None and a.get("mean_deg") is not None
             row[key] = float(a["mean_deg"]) if ok else math.nan

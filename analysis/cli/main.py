@@ -16,7 +16,7 @@ from analysis.errors import InputError
 # verb -> (module, one-line help). Add one line per verb.
 VERBS: dict[str, tuple[str, str]] = {
     "diagnose": ("analysis.cli.diagnose", "search the residuals of the quadratic fit for a missing effect, add it, refit"),
-    "generate": ("analysis.cli.diagnose", "draw CCD test data with one injected, undeclared effect"),
+    "generate": ("analysis.cli.generate", "draw CCD test data with one injected, undeclared effect"),
     "design": ("analysis.cli.design", "write a study's central composite design (coded + physical) as CSV"),
     "jobtable": ("analysis.cli.jobtable", "write a study's design as a yade-batch parameter table"),
     "fit": ("analysis.cli.fit", "fit a quadratic response surface (backward elimination) to a runs CSV"),
@@ -27,7 +27,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "loop": ("analysis.cli.loop", "YADE's residual against EDEM and the experiment, before/after a model change (two presets)"),
     "ccd": ("analysis.cli.ccd", "run a study's design through yade-batch (resumable), then collect and report"),
     "angle": ("analysis.cli.angle", "dynamic angle of repose (free-surface line fit) from a CSV of spheres x,y,z,r"),
-    "collect": ("analysis.cli.report", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),
+    "collect": ("analysis.cli.collect", "collect the finished runs of a preset into one CSV (paper Table 2 columns)"),
     "report": ("analysis.cli.report", "write the study report of a preset (YADE vs the paper's EDEM and Eq. 13)"),
     "inspect": ("analysis.cli.inspect", "a run's animation, flow field and four angle estimators, from its frames"),
     "crosscheck": ("analysis.cli.crosscheck", "the drum in LIGGGHTS (cdt rolling) at chosen design points, measured by the project's code"),

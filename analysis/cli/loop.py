@@ -34,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
            "regression_before": mr.regress_residual(df, args.before, keys),
            "compare": mr.compare(df, args.before, args.after, target, keys),
            "transfer_vs_experiment": mr.transfer_vs_experiment(args.study, args.before, args.after, target),
+           "surfaces": mr.surfaces(args.study, args.before, args.after),
            "runs": df.dropna(subset=[f"phi_{args.before}", f"phi_{args.after}"], how="all").to_dict("records")}
     out = args.out or os.path.join(study.directory, "report", "model_loop", args.after)
     os.makedirs(out, exist_ok=True)

@@ -18,6 +18,8 @@ import pandas as pd
 import statsmodels.api as sm
 
 from analysis.results import runs_table as results
+from analysis.results.surface_fit import ALPHA, fit_surface
+from analysis.stats.response_surface import fit_quadratic, read_runs_csv
 from analysis.errors import InputError
 from analysis.study.definition import load_study
 
@@ -196,6 +198,48 @@ def transfer_vs_experiment(study_dir: str | Path, before: str, after: str, targe
             "experimental angle, simulated with each YADE variant", "sets": sets}
 
 
+def surfaces(study_dir: str | Path, before: str, after: str) -> dict:
+    """The response surface of each preset's collected runs (results.surface_fit: the paper's procedure) and
+    the refit of the paper's Table 2 (EDEM), term by term: {"terms": [{term, before, after, edem} coefficients
+    (deg per coded unit; absent = eliminated, None = that surface not fitted)], "fits": {name: {n, r2, r2_pred,
+    rmse} or {why}}}. EDEM's refit leaves out the study's [paper] removed_runs, as the paper did."""
+    study = load_study(study_dir)
+    removed = tuple(study.paper["removed_runs"])
+    fits = {}
+    for name in (before, after):
+        sf = fit_surface(results.collect(study_dir, name), study.factor_keys, paper_removed=removed)
+        fits[name] = sf.fit if sf.fit is not None else sf.why
+    fits["edem"] = fit_quadratic(read_runs_csv(str(study.table_path()), "phi"), study.factor_keys, "phi",
+                                 alpha=ALPHA, exclude=removed)
+    terms: list[str] = ["Intercept"]
+    for f in fits.values():
+        if not isinstance(f, str):
+            terms += [t for t in f.term_names if t not in terms]
+    rows = [{"term": t, **{k: (None if isinstance(f, str) else float(f.terms.get(t, 0.0)))
+                           for k, f in zip(("before", "after", "edem"), fits.values())}} for t in terms]
+    summary = {name: ({"why": f} if isinstance(f, str) else
+                      {"n": int(f.n), "r2": float(f.r2), "r2_pred": float(f.r2_pred), "rmse": float(f.rmse)})
+               for name, f in fits.items()}
+    return {"before": before, "after": after, "terms": rows, "fits": summary}
+
+
+def surfaces_markdown(sfc: dict) -> list[str]:
+    """The term-by-term table of :func:`surfaces` (0 = eliminated by the backward elimination)."""
+    b, a = sfc["before"], sfc["after"]
+    fits = sfc["fits"]
+    lines = ["", "## Response surfaces term by term", "",
+             "Backward elimination at p > 0.1 (the paper's procedure) on each preset's runs and on the paper's Table 2 "
+             "(EDEM, its removed run left out); coefficients in deg per coded unit, 0 = eliminated.", ""]
+    why = [f"`{k}`: {v['why']}" for k, v in fits.items() if "why" in v]
+    if why:
+        return lines + ["Not fitted: " + "; ".join(why), ""]
+    lines += [f"| term | YADE `{b}` | YADE `{a}` | EDEM (Table 2 refit) |", "|---|---:|---:|---:|"]
+    lines += [f"| {r['term']} | {r['before']:+.2f} | {r['after']:+.2f} | {r['edem']:+.2f} |" for r in sfc["terms"]]
+    lines += ["", "| fit | runs | R2 | predicted R2 | RMSE [deg] |", "|---|---:|---:|---:|---:|"]
+    lines += [f"| {k} | {v['n']} | {v['r2']:.3f} | {v['r2_pred']:.3f} | {v['rmse']:.2f} |" for k, v in fits.items()]
+    return lines
+
+
 def loop_markdown(res: dict, df: pd.DataFrame) -> str:
     """The loop's result as Markdown: per-run angles before / after / EDEM, errors on the common runs, the
     residual's slopes on them, the centre point against the experiment. ``res`` as written by ``loop``."""
@@ -255,4 +299,6 @@ def loop_markdown(res: dict, df: pd.DataFrame) -> str:
                   f"{tr['target_deg']:g} deg: **{s['before_deg']:.2f} -> {s['after_deg']:.2f} deg** (SE "
                   f"{s['before_se_deg']:.2f}, {s['after_se_deg']:.2f}; error {s['before_error_deg']:+.2f} -> "
                   f"{s['after_error_deg']:+.2f})."]
+    if res.get("surfaces"):
+        lines += surfaces_markdown(res["surfaces"])
     return "\n".join(lines) + "\n"

@@ -170,3 +170,25 @@ def test_edem_calibrated_set_before_and_after(tmp_path):
     md = mr.loop_markdown({"made": "now", "compare": mr.compare(df, "before", "after", 52.6, KEYS),
                            "transfer_vs_experiment": t}, df)
     assert "EDEM's calibrated set `transfer01`" in md and "**46.10 -> 53.30 deg**" in md and "-6.50 -> +0.70" in md
+
+
+def test_surfaces_term_by_term_against_the_table2_refit(tmp_path):
+    """'before' holds Table 2 itself (run 21 left out, as the paper did): its surface is EDEM's refit, term
+    for term. 'after' adds 2 + 1.5 x4 to every run: the same residuals, so the same terms survive, with the
+    intercept 2 and the x4 coefficient 1.5 higher. (Table 2 prints the axial levels rounded to +-1.61; the
+    runs carry the design's 1.607, hence the 0.01 tolerance against EDEM's refit.)"""
+    d = make_study(tmp_path)
+    for r in T2.itertuples():
+        if r.run != 21:
+            write_fake_run(d, r.run, r.phi, 1.0, preset="before")
+            write_fake_run(d, r.run, r.phi + 2.0 + 1.5 * r.x4, 1.0, preset="after")
+    sfc = mr.surfaces(d, "before", "after")
+    rows = {r["term"]: r for r in sfc["terms"]}
+    assert set(rows) >= {"Intercept", "x3", "x4", "x3^2"}
+    for t, r in rows.items():
+        assert r["before"] == pytest.approx(r["edem"], abs=0.01), t
+        shift = {"Intercept": 2.0, "x4": 1.5}.get(t, 0.0)
+        assert r["after"] == pytest.approx(r["before"] + shift, abs=1e-3), t     # 1.5 x the printed 1.61
+    assert sfc["fits"]["before"]["n"] == sfc["fits"]["edem"]["n"] == 27
+    md = "\n".join(mr.surfaces_markdown(sfc))
+    assert f"| Intercept | {rows['Intercept']['before']:+.2f} | {rows['Intercept']['before'] + 2:+.2f} |" in md

@@ -271,7 +271,9 @@ class PointRun:
     # ---- one LIGGGHTS process
     def _segment(self) -> None:
         c, st = self.case, self.st
-        k = len(st["segments"])
+        # a fresh number after a resume too (the interrupted segment's input and log are kept)
+        k = max([len(st["segments"])] + [int(m.group(1)) + 1 for f in os.listdir(self.work)
+                                          if (m := re.match(r"in\.seg(\d+)$", f))])
         rotate = st["phase"] in ("spinup", "measure")
         s = c.settings
         if rotate:
@@ -467,6 +469,8 @@ class PointRun:
             "uname": " ".join(platform.uname()), "nproc": os.cpu_count(),
             "machine": f"{platform.machine()} {os.cpu_count()} cores",
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "resumed_from": st["resumed"],
+            "timing_covers": ("the segments listed; the work of a segment interrupted after its last checkpoint is "
+                              "not in wall_time_s / cpu_time_s" if st["resumed"] else "the whole point"),
             "python": sys.version.split()[0],
         }
         for d in ("dumps", "restart"):

@@ -118,3 +118,6 @@ def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
     ts = np.loadtxt(root / "run27" / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
     assert np.all(np.diff(ts) > 0.03) and np.allclose(np.diff(ts), 0.04, atol=1e-3)   # no sample twice, none lost
     assert not work.exists() and (root / "run27" / "frames.npz").exists()
+    # the interrupted turning segment keeps its input and log; the resumed one has the next number
+    assert [g["input"] for g in s["segments"]][-1] == "in.seg02"
+    assert (root / "run27" / "in.seg01").exists() and (root / "run27" / "log.seg01").exists()

@@ -78,15 +78,18 @@ ccd-status:
 # make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1
 REPLICATES ?= 1
+CONFIRM_ARGS = --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) \
+	--threads $(THREADS) --scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) \
+	$(if $(ACCOUNT),--account $(ACCOUNT)) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
 .PHONY: confirm
 confirm: setup
-	$(PYTHON) -m analysis confirm --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) --threads $(THREADS)
+	$(PYTHON) -m analysis confirm $(CONFIRM_ARGS)
 
 # make transfer [PRESET=...] [SETS=1]: simulate the set(s) calibrated on the paper's own Table 2 (EDEM's
 # calibration carried into YADE; needs no YADE CCD), into runs/<preset>/transferKK
 .PHONY: transfer
 transfer: setup
-	$(PYTHON) -m analysis confirm --surface table2 --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) --threads $(THREADS)
+	$(PYTHON) -m analysis confirm --surface table2 $(CONFIRM_ARGS)
 
 # make vtk RUN=studies/acerola_ccd/runs/paper_eq7/run24 [OUT=dir] [PHASE=measure|all] [EVERY=1]: ParaView files of
 # a finished run's frames (YADE's VTKRecorder, compressed XML, + .pvd collections) in OUT (default

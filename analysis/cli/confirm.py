@@ -16,6 +16,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job")
     p.add_argument("--new", action="store_true", help="recompute the sets from the current surface")
     p.add_argument("--no-report", action="store_true", help="do not rewrite the report afterwards")
+    p.add_argument("--scheduler", default="local", help="local (yade-batch on this machine) or slurm (one job "
+                   "array + a collect job, as make ccd SCHEDULER=slurm)")
+    p.add_argument("--partition", default=None, help="slurm: partition (default: $SLURM_PARTITION)")
+    p.add_argument("--account", default=None, help="slurm: account (default: $SLURM_ACCOUNT)")
+    p.add_argument("--dry-run", action="store_true", help="slurm: print the sbatch scripts, submit nothing")
+    p.add_argument("--wait", action="store_true", help="slurm: block until the collect job ends; its status")
+    p.add_argument("--poll", type=float, default=30.0, help="seconds between progress lines")
+    p.add_argument("--collect-only", action="store_true", help="compute nothing: list the sets' runs and write "
+                   "the report (what the SLURM collect job runs)")
     p.add_argument("--surface", default="preset", help="surface to calibrate on: 'preset' (its own runs, folders "
                    "confirmKK) or 'table2' (refit of the paper's EDEM Table 2, folders transferKK)")
 
@@ -23,4 +32,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
                              new=args.new, report=not args.no_report, source=args.surface,
-                             replicates=args.replicates)
+                             replicates=args.replicates, scheduler=args.scheduler, partition=args.partition,
+                             account=args.account, dry_run=args.dry_run, wait=args.wait, poll_s=args.poll,
+                             collect_only=args.collect_only)

@@ -29,6 +29,7 @@ import pandas as pd
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
 from analysis.report.document import write_report
+from analysis.runs import slurm
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.stats.calibration import calibrate
 from analysis.study import run_files
@@ -107,7 +108,8 @@ def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: in
     return rows
 
 
-def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, source: str = "preset") -> dict:
+def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, source: str = "preset",
+                       write: bool = True) -> dict:
     prefix, base = check_source(source)
     study = load_study(study_dir)
     path = Path(study_dir) / "runs" / preset / f"{prefix}.json"
@@ -120,39 +122,59 @@ def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, sour
     plan = {**meta, "preset": preset, "made": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "sets": [{"name": f"{prefix}{k:02d}", "run": base + k, **{c: float(r[c]) for c in cols}}
                      for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
+    if write:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
     return plan
 
 
 def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 1, threads: int = 1,
                       new: bool = False, report: bool = True, poll_s: float = 30.0, out=None,
-                      source: str = "preset", replicates: int = 1, launcher=LAUNCHER) -> int:
-    """Plan (or reuse) the sets, run the unfinished ones (each ``replicates`` times, one seed each) through
-    the batch runner of ``make ccd`` (analysis.runs.batch_runner: the preset's lock, signals, process group),
-    rewrite the report; 0 ok, 1 a run failed. ``launcher``: the job executable (tests pass a stand-in)."""
+                      source: str = "preset", replicates: int = 1, launcher=LAUNCHER, scheduler: str = "local",
+                      partition: str | None = None, account: str | None = None, dry_run: bool = False,
+                      wait: bool = False, collect_only: bool = False) -> int:
+    """Plan (or reuse) the sets, run the unfinished ones (each ``replicates`` times, one seed each), rewrite the
+    report; 0 ok, 1 a run failed. ``scheduler`` "local": through the batch runner of ``make ccd``
+    (analysis.runs.batch_runner: the preset's lock, signals, process group); "slurm": as one SLURM array and a
+    collect job (analysis.runs.slurm.submit, the path of ``make ccd SCHEDULER=slurm``; ``dry_run`` prints the
+    scripts, ``wait`` blocks for the collect job). ``collect_only``: compute nothing, report what is there (what
+    the SLURM collect job runs). ``launcher``: the local job executable (tests pass a stand-in)."""
     out = sys.stdout if out is None else out
     for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads), ("--replicates", replicates)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    if scheduler not in ("local", "slurm"):
+        raise InputError(f"--scheduler {scheduler!r}: unknown scheduler (allowed: local, slurm)")
+    if scheduler != "slurm" and (dry_run or wait or partition or account):
+        raise InputError("--dry-run, --wait, --partition, --account: only with --scheduler slurm")
     prefix, _ = check_source(source)
     study = load_study(study_dir)
     preset_settings(study, preset)
     runs_dir = Path(study_dir) / "runs" / preset
-    with PipelineLock(str(runs_dir)):
-        stop_leftover_jobs(str(runs_dir), out, label="confirm")
-        plan = _load_or_make_plan(study_dir, preset, n_sets, new, source)
-        sets = pd.DataFrame(plan["sets"][:n_sets])
-        rows = job_rows(study, sets, study_dir, preset, threads, source, replicates)
-        folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
-        todo = [row for row, (_, folder) in zip(rows, folders) if not run_files.is_complete(folder)]
-        print(f"[confirm] preset {preset}: {len(sets)} set(s) x {replicates} replicate(s) calibrated on the surface "
-              f"{plan.get('surface', '')}, {len(rows) - len(todo)} already run, {len(todo)} to run",
-              file=out, flush=True)
-        for k, r in enumerate(sets.itertuples(index=False), start=1):
-            print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "
-                  "at " + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
-        if todo:
+    plan = _load_or_make_plan(study_dir, preset, n_sets, new, source, write=not dry_run)
+    sets = pd.DataFrame(plan["sets"][:n_sets])
+    rows = job_rows(study, sets, study_dir, preset, threads, source, replicates)
+    folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
+    todo = [row for row, (_, folder) in zip(rows, folders) if not run_files.is_complete(folder)]
+    print(f"[confirm] preset {preset}: {len(sets)} set(s) x {replicates} replicate(s) calibrated on the surface "
+          f"{plan.get('surface', '')}, {len(rows) - len(todo)} already run, {len(todo)} to run",
+          file=out, flush=True)
+    for k, r in enumerate(sets.itertuples(index=False), start=1):
+        print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "
+              "at " + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
+    if scheduler == "slurm" and not collect_only:
+        partition = slurm.check_name("--partition", partition if partition is not None
+                                     else os.environ.get("SLURM_PARTITION"))
+        account = slurm.check_name("--account", account if account is not None else os.environ.get("SLURM_ACCOUNT"))
+        collect = (f"confirm --study {os.path.abspath(study_dir)} --preset {preset} --sets {n_sets} "
+                   f"--replicates {replicates} --surface {source} --threads {threads} --collect-only")
+        return slurm.submit(study, study_dir, preset, rows, lambda verify: folder_states(folders, verify=verify),
+                            lambda: [r for r, folder in folders if not run_files.is_complete(folder)], threads,
+                            partition, account, dry_run, wait, poll_s, out, name=prefix, collect_args=collect,
+                            verb="confirm" if source == "preset" else "transfer")
+    if todo and not collect_only:
+        with PipelineLock(str(runs_dir)):
+            stop_leftover_jobs(str(runs_dir), out, label="confirm")
             run_batch(str(runs_dir), f"{prefix}.table", todo, lambda: folder_states(folders), jobs, threads,
                       poll_s, out, label="confirm", launcher=launcher)
     failed = []

@@ -35,13 +35,14 @@ import shutil
 import subprocess
 import sys
 import time
+from typing import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from string import Template
 
 from analysis.paths import DRUM, LAUNCHER, ROOT
 from analysis.runs import pipeline
-from analysis.runs.batch_runner import PipelineLock
+from analysis.runs.batch_runner import PipelineLock, RunState
 from analysis.model.contact_params import rayleigh_time
 from analysis.stats.design import design_from_study
 from analysis.errors import InputError
@@ -155,12 +156,25 @@ def _extra(partition: str | None, account: str | None) -> str:
     return "".join(lines)
 
 
+def ccd_collect_args(study_dir: str, preset: str, runs_opt: list[int] | None, threads: int) -> str:
+    """The collect job's ``python3 -m analysis`` arguments after a CCD array: the end of the local make ccd."""
+    runs = f" --runs {','.join(str(r) for r in runs_opt)}" if runs_opt else ""
+    return f"ccd --study {os.path.abspath(study_dir)} --preset {preset}{runs} --threads {threads} --collect-only"
+
+
 def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending: list[int], threads: int,
-                  runs_opt: list[int] | None, partition: str | None, account: str | None) -> dict:
-    """The array and collect scripts (text) and what they need: {'array', 'collect', 'lines', 'table', ...}."""
+                  runs_opt: list[int] | None, partition: str | None, account: str | None,
+                  name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> dict:
+    """The array and collect scripts (text) and what they need: {'array', 'collect', 'lines', 'table', ...}.
+
+    ``rows``: job-table rows (any run ids; a task's log is ``logs/<description>.log``); ``pending``: the run
+    ids to submit. ``name``: "jobs" for the CCD (slurm/jobs.table, array.sbatch, collect.sbatch), else the
+    files are slurm/<name>.table, <name>-array.sbatch, <name>-collect.sbatch. ``collect_args``: the collect
+    job's ``python3 -m analysis`` arguments (default: the CCD's collect, :func:`ccd_collect_args`)."""
     runs_dir = os.path.abspath(os.path.join(study_dir, "runs", preset))
     slurm_dir = os.path.join(runs_dir, "slurm")
-    table = os.path.join(slurm_dir, "jobs.table")
+    stem = "" if name == "jobs" else f"{name}-"
+    table = os.path.join(slurm_dir, f"{name}.table")
     logs = os.path.join(runs_dir, "logs")
     line_of = {int(r["run"]): i + 2 for i, r in enumerate(rows)}      # header is line 1
     res = resources(study, preset, [float(r["shear_modulus"]) for r in rows if int(r["run"]) in pending]
@@ -168,18 +182,18 @@ def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending:
     common = dict(title=f"study {study.name}, preset {preset} ({os.path.abspath(study_dir)})",
                   job_name=_job_name(study, preset), workdir=os.getcwd(), logs=logs, table=table,
                   root=str(ROOT), python=sys.executable, threads=threads,
-                  extra=_extra(partition, account), preset=preset)
-    cases = "\n".join(f"  {line_of[int(r['run'])]}) RUN=run{int(r['run']):02d} ;;" for r in rows)
+                  extra=_extra(partition, account), preset=preset, verb=verb)
+    cases = "\n".join(f"  {line_of[int(r['run'])]}) RUN={r['description']} ;;" for r in rows)
     array = render("slurm_array.sbatch", **common, array=array_spec([line_of[r] for r in pending]) or "none",
                    mem=res.mem, time_limit=res.time_limit, time_why=res.time_why, mem_why=res.mem_why,
                    cases=cases, launcher=str(LAUNCHER), drum=str(DRUM))
-    collect_script = os.path.join(slurm_dir, "collect.sbatch")
-    collect = render("slurm_collect.sbatch", **common, study=os.path.abspath(study_dir),
-                     runs_opt=f" --runs {','.join(str(r) for r in runs_opt)}" if runs_opt else "",
+    collect_script = os.path.join(slurm_dir, f"{stem}collect.sbatch")
+    collect = render("slurm_collect.sbatch", **common,
+                     collect_args=collect_args or ccd_collect_args(study_dir, preset, runs_opt, threads),
                      collect_mem=COLLECT_MEM, collect_time=COLLECT_TIME, collect_script=collect_script)
     return {"array": array, "collect": collect, "lines": {r: line_of[r] for r in pending}, "table": table,
             "slurm_dir": slurm_dir, "logs": logs, "resources": res, "line_of": line_of,
-            "array_script": os.path.join(slurm_dir, "array.sbatch"), "collect_script": collect_script}
+            "array_script": os.path.join(slurm_dir, f"{stem}array.sbatch"), "collect_script": collect_script}
 
 
 # ------------------------------------------------------------------------------ talking to SLURM
@@ -300,13 +314,12 @@ def task_states(runs_dir: str) -> dict[int, tuple[str, str]]:
     return out
 
 
-def status_lines(study_dir: str, preset: str, runs: list[int], runs_dir: str,
-                 use_slurm: bool = True) -> tuple[list[str], dict]:
+def status_lines(states: list[RunState], runs_dir: str, use_slurm: bool = True) -> tuple[list[str], dict]:
     """One line per run (folder state, and its SLURM task while not done) and the counts."""
     tasks = task_states(runs_dir) if use_slurm else {}
     counts = {"done": 0, "running": 0, "pending": 0, "failed": 0}
     lines = []
-    for st in pipeline.run_states(study_dir, preset, runs, verify=False):
+    for st in states:
         task = tasks.get(st.run)
         slurm = f"  job {task[1]} {task[0]}" if task else ""
         if st.status == "done":
@@ -326,7 +339,7 @@ def status_lines(study_dir: str, preset: str, runs: list[int], runs_dir: str,
         else:
             counts["pending"] += 1
             what = "pending (queued)" if task and task[0] in LIVE else "pending (not submitted)"
-        lines.append(f"    run{st.run:02d}  {what}{slurm}")
+        lines.append(f"    {st.name}  {what}{slurm}")
     return lines, counts
 
 
@@ -338,8 +351,8 @@ def _progress(folder: str) -> dict | None:
         return None
 
 
-def _count_line(counts: dict, total: int) -> str:
-    return (f"[ccd] {time.strftime('%H:%M:%S')} runs done {counts['done']}/{total}, running {counts['running']}, "
+def _count_line(counts: dict, total: int, label: str = "ccd") -> str:
+    return (f"[{label}] {time.strftime('%H:%M:%S')} runs done {counts['done']}/{total}, running {counts['running']}, "
             f"pending {counts['pending']}, failed {counts['failed']}")
 
 
@@ -351,7 +364,7 @@ def slurm_status(study_dir: str, preset: str, runs: list[int] | None = None, out
     design = design_from_study(study)
     all_runs, _ = pipeline.check_request(study, design, preset, runs, 1, 1, study_dir)
     runs_dir = os.path.join(study_dir, "runs", preset)
-    lines, counts = status_lines(study_dir, preset, all_runs, runs_dir, use_slurm)
+    lines, counts = status_lines(pipeline.run_states(study_dir, preset, all_runs), runs_dir, use_slurm)
     subs = submissions(runs_dir) if use_slurm else []
     jobs = ", ".join(f"array {s.get('array_job') or '-'} + collect {s.get('collect_job')}" for s in subs[-3:])
     print(f"[ccd] study {study.name}, preset {preset}: "
@@ -386,12 +399,32 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
     centre = {int(r) for r in design.loc[(design[[f"x{i + 1}" for i in range(len(study.factors))]] == 0)
                                          .all(axis=1), "run"]}
     rows = sorted(rows, key=lambda r: int(r["run"]) not in centre)     # centre points first, as locally
+
+    def track(verify: bool) -> list[RunState]:
+        return pipeline.run_states(study_dir, preset, all_runs, verify=verify)
+
+    def pending_after_set_aside() -> list[int]:
+        return pipeline.runs_to_compute(study, study_dir, preset, design, all_runs, out)
+
+    return submit(study, study_dir, preset, rows, track, pending_after_set_aside, threads, partition, account,
+                  dry_run, wait, poll_s, out, runs_opt=runs)
+
+
+def submit(study, study_dir: str, preset: str, rows: list[dict], track: Callable[[bool], list[RunState]],
+           to_compute: Callable[[], list[int]], threads: int, partition: str | None, account: str | None,
+           dry_run: bool, wait: bool, poll_s: float, out, runs_opt: list[int] | None = None,
+           name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> int:
+    """Submit the job-table ``rows`` whose run ids ``to_compute()`` returns as one array, then the collect job
+    (or print the scripts: ``dry_run``), under the preset's lock, refusing while a job of this preset is still
+    queued. ``track(verify)``: the states of every run reported on. The runner of ``make ccd``, ``make confirm``
+    and ``make transfer`` with SCHEDULER=slurm. 0 once submitted (``wait``: the collect job's exit status)."""
     runs_dir = os.path.join(study_dir, "runs", preset)
+    label = verb
     if dry_run:
-        states = pipeline.run_states(study_dir, preset, all_runs, verify=True)
-        pending = [s.run for s in states if s.status != "done"]
-        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs, partition, account)
-        _print_plan(sc, study, preset, all_runs, pending, out, dry=True)
+        pending = [s.run for s in track(True) if s.status != "done"]
+        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs_opt, partition, account,
+                           name, collect_args, verb)
+        _print_plan(sc, study, preset, len(rows), pending, out, dry=True, label=label)
         return 0
     _slurm(["sbatch", "--version"], "sbatch")
     with PipelineLock(runs_dir):
@@ -401,8 +434,9 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
             jobs = sorted({j for j, _ in live})
             raise InputError(f"{runs_dir}: SLURM job(s) {', '.join(jobs)} of this study and preset are still queued "
                              f"or running; wait for them (make ccd-status SCHEDULER=slurm) or scancel them first")
-        pending = pipeline.runs_to_compute(study, study_dir, preset, design, all_runs, out)
-        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs, partition, account)
+        pending = to_compute()
+        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs_opt, partition, account,
+                           name, collect_args, verb)
         os.makedirs(sc["slurm_dir"], exist_ok=True)
         os.makedirs(sc["logs"], exist_ok=True)
         write_jobtable(sc["table"], rows)
@@ -410,41 +444,42 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
         for key in ("array", "collect"):
             with open(sc[f"{key}_script"], "w", encoding="utf-8") as f:
                 f.write(sc[key])
-        _print_plan(sc, study, preset, all_runs, pending, out, dry=False)
+        _print_plan(sc, study, preset, len(rows), pending, out, dry=False, label=label)
         array_job = sbatch([sc["array_script"]], "array job") if pending else None
         entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "array_job": array_job, "collect_job": None,
                  "lines": {str(r): sc["lines"][r] for r in pending}, "threads": threads, "partition": partition,
-                 "account": account}
+                 "account": account, "table": os.path.basename(sc["table"])}
         dep = [f"--dependency=afterany:{array_job}"] if array_job else []
         try:
             collect_job = sbatch([*dep, sc["collect_script"]], "collect job")
         except InputError as exc:                 # the array is in: record it, so status and resubmission see it
             _record(runs_dir, entry)
             raise InputError(f"{exc} (array job {array_job} was submitted; when it ends, collect with "
-                             f"'make ccd-status SCHEDULER=slurm' and 'python3 -m analysis ccd --collect-only')") from None
+                             f"'python3 -m analysis {collect_args or 'ccd ... --collect-only'}')") from None
         entry["collect_job"] = collect_job
         _record(runs_dir, entry)
     if array_job:
-        print(f"[ccd] submitted array job {array_job} (tasks {array_spec(list(sc['lines'].values()))}) and "
+        print(f"[{label}] submitted array job {array_job} (tasks {array_spec(list(sc['lines'].values()))}) and "
               f"collect job {collect_job} (after any end of {array_job})", file=out, flush=True)
     else:
-        print(f"[ccd] nothing to compute; submitted collect job {collect_job}", file=out, flush=True)
-    runs_arg = f" RUNS={','.join(str(r) for r in runs)}" if runs else ""
-    print(f"[ccd] follow: make ccd-status SCHEDULER=slurm STUDY={study_dir} PRESET={preset}{runs_arg}   "
+        print(f"[{label}] nothing to compute; submitted collect job {collect_job}", file=out, flush=True)
+    runs_arg = f" RUNS={','.join(str(r) for r in runs_opt)}" if runs_opt else ""
+    print(f"[{label}] follow: make ccd-status SCHEDULER=slurm STUDY={study_dir} PRESET={preset}{runs_arg}   "
           f"(or squeue --me); logs: {sc['logs']}/", file=out, flush=True)
     if not wait:
         return 0
-    return wait_collect(study_dir, preset, all_runs, runs_dir, collect_job, sc["logs"], poll_s, out)
+    return wait_collect(lambda: track(False), runs_dir, collect_job, sc["logs"], poll_s, out, label)
 
 
-def _print_plan(sc: dict, study, preset: str, all_runs: list[int], pending: list[int], out, dry: bool) -> None:
-    done = len(all_runs) - len(pending)
-    print(f"[ccd] study {study.name}, preset {preset}: {len(all_runs)} runs, {done} already finished, "
+def _print_plan(sc: dict, study, preset: str, n_runs: int, pending: list[int], out, dry: bool,
+                label: str = "ccd") -> None:
+    done = n_runs - len(pending)
+    print(f"[{label}] study {study.name}, preset {preset}: {n_runs} runs, {done} already finished, "
           f"{len(pending)} to submit ({sc['resources'].cpus} cpu(s), {sc['resources'].mem}, "
           f"{sc['resources'].time_limit} per task)", file=out, flush=True)
     if not dry:
         return
-    print(f"[ccd] dry run: nothing is written or submitted. 'make ccd SCHEDULER=slurm' would write the job table "
+    print(f"[{label}] dry run: nothing is written or submitted. 'make {label} SCHEDULER=slurm' would write the job table "
           f"{sc['table']} and these two scripts, then run:", file=out)
     if pending:
         print(f"    sbatch --parsable {sc['array_script']}", file=out)
@@ -456,8 +491,8 @@ def _print_plan(sc: dict, study, preset: str, all_runs: list[int], pending: list
     out.flush()
 
 
-def wait_collect(study_dir: str, preset: str, all_runs: list[int], runs_dir: str, collect_job: str, logs: str,
-                 poll_s: float, out) -> int:
+def wait_collect(track: Callable[[], list[RunState]], runs_dir: str, collect_job: str, logs: str, poll_s: float,
+                 out, label: str = "ccd") -> int:
     """Block until the collect job has ended, printing progress; print its log; its exit status."""
     last, t_print = "", 0.0
     while True:
@@ -465,24 +500,25 @@ def wait_collect(study_dir: str, preset: str, all_runs: list[int], runs_dir: str
         if not live:
             break
         if time.time() - t_print >= poll_s:
-            lines, counts = status_lines(study_dir, preset, all_runs, runs_dir)
+            states = track()
+            lines, counts = status_lines(states, runs_dir)
             msg = "\n".join([str(counts)] + [ln for ln in lines if "running" in ln])
             if msg != last:
-                print("\n".join([_count_line(counts, len(all_runs))] + [ln for ln in lines if "running" in ln]),
+                print("\n".join([_count_line(counts, len(states), label)] + [ln for ln in lines if "running" in ln]),
                       file=out, flush=True)
                 last = msg
             t_print = time.time()
         time.sleep(min(2.0, poll_s))
     log = os.path.join(logs, f"collect-{collect_job}.log")
     try:
-        print(f"[ccd] collect job {collect_job} ended; its log ({log}):\n" + Path(log).read_text(errors="replace"),
+        print(f"[{label}] collect job {collect_job} ended; its log ({log}):\n" + Path(log).read_text(errors="replace"),
               file=out, end="", flush=True)
     except OSError:
-        print(f"[ccd] collect job {collect_job} ended without a log at {log}", file=out, flush=True)
+        print(f"[{label}] collect job {collect_job} ended without a log at {log}", file=out, flush=True)
     try:
         return int(Path(logs, f"collect-{collect_job}.rc").read_text().strip())
     except (OSError, ValueError):
         state = ended(collect_job).get(None, ("unknown", ""))
-        print(f"[ccd] collect job {collect_job}: {state[0]} (exit code {state[1] or '?'}) before writing its "
+        print(f"[{label}] collect job {collect_job}: {state[0]} (exit code {state[1] or '?'}) before writing its "
               f"status", file=out, flush=True)
         return 1

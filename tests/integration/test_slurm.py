@@ -267,3 +267,35 @@ def test_cancelled_task_then_resubmission_completes_without_rerunning(slurm, tmp
     assert _summary(study, "tiny", 1)["seed"] == 20260613 + 1
     assert (study / "results" / "tiny" / "results.csv").exists() and (study / "report" / "tiny" / "report.md").exists()
     assert slurm.jobs() == []
+
+
+def test_confirm_through_slurm_runs_the_set_as_locally_and_reports_it(slurm, tmp_path):
+    """make confirm SCHEDULER=slurm: the calibrated set (surface = the fake Table 2 runs of preset tiny) as a
+    one-task array through the safe launcher, then the collect job's report; the dry run before it writes
+    nothing; the same set run locally gives the same summary (same seed, same fill)."""
+    from tests.synthetic.fake_runs import T2, write_fake_run
+    studies = {}
+    for name in ("slurm", "local"):
+        d = make_study(tmp_path / name)
+        for r in T2.itertuples():
+            if r.run != 21:
+                write_fake_run(d, r.run, r.phi, r.phi_sd, preset="tiny")
+        studies[name] = d
+    s_study, l_study = studies["slurm"], studies["local"]
+    dry = _make("confirm", "SCHEDULER=slurm", "DRY_RUN=1", f"STUDY={s_study}", "PRESET=tiny")
+    assert dry.returncode == 0, dry.stdout + dry.stderr
+    assert "1 runs, 0 already finished, 1 to submit" in dry.stdout and "RUN=confirm01 ;;" in dry.stdout
+    assert "-m analysis confirm --study" in dry.stdout and "--collect-only" in dry.stdout
+    assert not (s_study / "runs" / "tiny" / "confirm.json").exists() and not (s_study / "runs" / "tiny" / "slurm").exists()
+    r = _make("confirm", "SCHEDULER=slurm", "WAIT=1", f"STUDY={s_study}", "PRESET=tiny", cluster=slurm)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert slurm.jobs() == []
+    runs = s_study / "runs" / "tiny"
+    a = json.loads((runs / "confirm01" / "summary.json").read_text())
+    assert a["run"] == 901 and a["job"].endswith("runs/tiny/slurm/confirm.table:2")
+    assert (runs / "logs" / "confirm01.log").stat().st_size > 0
+    assert "| confirm01 |" in (s_study / "report" / "tiny" / "report.md").read_text()
+    loc = _make("confirm", f"STUDY={l_study}", "PRESET=tiny", "JOBS=1")
+    assert loc.returncode == 0, (loc.stdout + loc.stderr)[-3000:]
+    b = json.loads((l_study / "runs" / "tiny" / "confirm01" / "summary.json").read_text())
+    assert a["seed"] == b["seed"] and a["angle"] == b["angle"] and a["steps"] == b["steps"]

@@ -29,6 +29,7 @@ from analysis.results.surface_fit import ALPHA, factor_ranking, fit_surface, PAP
 from analysis.stats import paper
 from analysis.stats.calibration import calibrate, prediction_interval
 from analysis.stats.diagnosis import min_runs, run_diagnosis
+from analysis.stats.estimator_comparison import estimator_table, spread_per_run
 from analysis.stats.response_surface import matrix_form, read_runs_csv
 from analysis.study import run_files
 from analysis.study.definition import load_study, Study
@@ -541,8 +542,9 @@ def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path) -> Pat
 def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
     """Runs that carry frames: their animation, flow figure and angle estimators (analysis.report.run_inspection,
     made here when missing or older than the run's frames, if ``with_figures``), one table row each."""
-    rows, per_run = [], []
+    rows, per_run, readings = [], [], []
     edem = dict(zip(c.table2["run"].astype(int), c.table2["phi"].astype(float)))
+    star = dict(zip(c.table2["run"].astype(int), c.table2["inconsistent"].astype(int)))
     for r in c.df.itertuples():
         run_dir = str(c.study.directory / r.folder)
         if r.status in ("missing", "failed") or not os.path.exists(os.path.join(run_dir, "frames.npz")):
@@ -558,6 +560,9 @@ def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
             res = json.load(f)
         e, fl = res["estimators"], res["flow"]
         per_run.append((int(r.run), e, edem.get(int(r.run), math.nan)))
+        readings.append({"run": int(r.run), **{k: (e.get(k) or {}).get("mean_deg", math.nan) for k in ESTIMATORS},
+                         "edem": edem.get(int(r.run), math.nan),
+                         "consistent": r.status == "ok" and not star.get(int(r.run), 0)})
 
         def deg(name):
             v = e.get(name, {}).get("mean_deg")
@@ -585,7 +590,24 @@ def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
         lines += ["", "![angle estimators per run](estimators.png)", "",
                   "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
                   "time-averaged interface is one value) and EDEM's angle of the same design line (black)."]
-    return lines + [""]
+    return lines + [""] + _estimator_lines(pd.DataFrame(readings).fillna(value=math.nan))
+
+
+def _estimator_lines(readings: pd.DataFrame) -> list[str]:
+    """Each estimator against EDEM on the runs consistent in both codes, and its ranking of the runs against
+    the reported one's (analysis.stats.estimator_comparison)."""
+    if len(readings) < 3:
+        return []
+    t = estimator_table(readings, ESTIMATORS)
+    spread = spread_per_run(readings.dropna(subset=list(ESTIMATORS)), ESTIMATORS)
+    rows = [[r.estimator, str(r.n_consistent), _f(r.bias_deg, "+.2f"), _f(r.rmse_deg), _f(r.offset_from_reference_deg, "+.2f"),
+             _f(r.rank_correlation, ".3f")] for r in t.itertuples()]
+    return ["Each estimator against EDEM on the runs consistent in both codes, its mean offset from the reported "
+            "free_surface reading and Spearman's rank correlation with it over every run read "
+            f"({int(t['n_runs'].iloc[0])} runs; spread between the estimators {spread.min():.2f}-{spread.max():.2f} "
+            f"deg, median {spread.median():.2f}):", ""] + \
+        md_table(["estimator", "runs vs EDEM", "bias [deg]", "RMSE [deg]", "offset from free_surface [deg]",
+                  "rank correlation"], rows, "lrrrrr") + [""]
 
 
 def section_provenance(c: Context) -> list[str]:

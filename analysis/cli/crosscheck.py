@@ -27,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="SJKR energy density matched to Eq. 12's pull-off (default) or off")
     parser.add_argument("--lever", default="rstar", choices=li.LEVER_MODES,
                         help="rolling coefficient as written (rstar, default) or scaled to YADE's lever (yade)")
+    parser.add_argument("--insert-floor", type=float, default=li.INSERT_FLOOR,
+                        help="bottom of the insertion box in drum radii above the axis (default -0.05; 0.25 where a "
+                             "steep heap blocks the insertion)")
     parser.add_argument("--preset", default="paper", help="preset whose drum, count and rules are used (default paper)")
     parser.add_argument("--liggghts", default=runner.LIGGGHTS, help="LIGGGHTS executable (default /usr/bin/liggghts)")
     parser.add_argument("--nice", type=int, default=19, help="nice level of the LIGGGHTS processes (default 19)")
@@ -57,7 +60,8 @@ def parse_points(text: str | None) -> list[int]:
 def run(args) -> int:
     study = load_study(args.study)
     points = parse_points(args.points)
-    cases = [li.make_case(study, p, args.preset, args.cohesion, lever=args.lever) for p in points]   # unknown points fail here
+    cases = [li.make_case(study, p, args.preset, args.cohesion, lever=args.lever, insert_floor=args.insert_floor)
+             for p in points]   # unknown points fail here
     root = args.root or os.path.join(str(study.directory), "crosscheck", runner.CODE)
     if args.action == "input":
         out = args.out or "."

@@ -53,6 +53,8 @@ SKIN_OVER_R = 0.5          # neighbour skin in member radii (not physics; the pe
 INSERT_EVERY_S = 0.025     # s between insertion events
 INSERT_TIME_S = 0.4        # s over which the 627 clumps are inserted
 INSERT_SPEED = 0.5         # m/s downwards at insertion
+INSERT_FLOOR = -0.05       # bottom of the insertion box [drum radii above the axis]; a steep, cohesive heap
+                           # (run 4: mu_s 0.8, mu_r 0.2, gamma 0.096) can reach it: then 0.25 (--insert-floor)
 MAX_INSERT_EVENTS = 200    # insertion events after INSERT_TIME_S before the fill gives up (the driver then fails it)
 RESTART_EVERY_SAMPLES = 5  # while turning: a restart every 5 samples (0.2 s, 30 deg: 4 facet segments)
 
@@ -125,6 +127,7 @@ class Case:
     settings: dict = field(repr=False)
     lever: str = "rstar"
     insert_time: float = INSERT_TIME_S   # s over which the clumps are inserted (tests shorten it)
+    insert_floor: float = INSERT_FLOOR   # bottom of the insertion box, in drum radii above the axis
 
     @property
     def rolling_coefficients(self) -> tuple[float, float]:
@@ -176,10 +179,12 @@ def design_row(study: Study, run: int) -> dict:
 
 
 def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "matched",
-              seed: int | None = None, lever: str = "rstar") -> Case:
+              seed: int | None = None, lever: str = "rstar", insert_floor: float = INSERT_FLOOR) -> Case:
     """The LIGGGHTS case of design run ``run`` with the drum and rules of ``preset``."""
     if cohesion not in COHESION_MODES:
         raise InputError(f"cohesion {cohesion!r} (allowed: {', '.join(COHESION_MODES)})")
+    if not -0.5 <= insert_floor <= 0.5:
+        raise InputError(f"insert floor {insert_floor!r} drum radii: allowed -0.5 to 0.5")
     if lever not in LEVER_MODES:
         raise InputError(f"lever {lever!r} (allowed: {', '.join(LEVER_MODES)})")
     s = preset_settings(study, preset)
@@ -205,7 +210,7 @@ def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "ma
                 principal_inertia=tuple(float(v) for v in tpl["principal_inertia"]),
                 drum_radius=0.5 * float(s["drum_diameter"]), drum_length=float(s["drum_length"]),
                 speed_rpm=float(s["speed_rpm"]), segments=int(s["drum_segments"]), k_pp=k_pp, k_pw=k_pw,
-                settings=s, lever=lever)
+                settings=s, lever=lever, insert_floor=float(insert_floor))
 
 
 # --------------------------------------------------------------------------- files
@@ -305,7 +310,7 @@ def segment_input(case: Case, *, restart_in: str | None, rotate: bool, max_steps
             f"{c.density:.9g} nspheres {len(c.spheres)} ntry 1000000 spheres file clump.txt scale 1.0 type 1 "
             f"mass {c.mass:.9g} inertia_tensor {ixx:.9g} 0 0 {iyy:.9g} 0 {izz:.9g} use_density",
             f"fix pdd1 all particledistribution/discrete {s2} 1 pts1 1.0",
-            f"region ins block {-xz:.6g} {xz:.6g} {-hy:.6g} {hy:.6g} {-0.05 * c.drum_radius:.6g} "
+            f"region ins block {-xz:.6g} {xz:.6g} {-hy:.6g} {hy:.6g} {c.insert_floor * c.drum_radius:.6g} "
             f"{0.72 * c.drum_radius:.6g} units box",
             f"fix ins all insert/rate/region seed {s3} distributiontemplate pdd1 nparticles {c.n_particles} "
             f"particlerate {c.particle_rate:.9g} insert_every {c.insert_every} overlapcheck yes all_in yes "
@@ -367,5 +372,6 @@ def case_record(case: Case) -> dict:
             "drum_radius": case.drum_radius, "drum_length": case.drum_length, "speed_rpm": case.speed_rpm,
             "drum_segments": case.segments, "insert_steps": case.insert_steps, "seed": case.seed,
             "insertion_seeds": list(insertion_seeds(case.seed)),
+            **({} if case.insert_floor == INSERT_FLOOR else {"insert_floor_over_drum_radius": case.insert_floor}),
             **({} if case.lever == "rstar" else {"rolling_lever": f"{case.lever}: YADE's lever (r, 1.5 r on the wall)",
                                                  "rolling_friction_written": list(case.rolling_coefficients)})}

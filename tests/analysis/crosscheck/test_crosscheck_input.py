@@ -179,3 +179,16 @@ def test_yade_lever_scales_the_rolling_coefficient_to_yades_cap(study, template)
     assert case.label == "run24_leveryade"
     with pytest.raises(InputError, match="lever"):
         li.make_case(study, 24, lever="edem")
+
+
+def test_insertion_box_lies_inside_the_drum_and_its_floor_can_be_raised(study, template):
+    for floor in (-0.05, 0.25):
+        case = li.make_case(study, 4, insert_floor=floor)
+        box = _values(_fill(case), "region ins block")
+        x0, x1, y0, y1, z0, z1 = box
+        assert z0 == pytest.approx(floor * 0.05)
+        # all_in: a clump (bounding radius rb) inserted anywhere in the box stays inside the drum
+        assert math.hypot(max(abs(x0), abs(x1)), max(abs(z0), abs(z1))) < 0.05
+        assert max(abs(y0), abs(y1)) < 0.05
+    with pytest.raises(InputError, match="insert floor"):
+        li.make_case(study, 4, insert_floor=0.9)

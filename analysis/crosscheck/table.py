@@ -165,6 +165,17 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         c = comparisons(df, "edem", key)
         if c["n"]:
             out.append(f"| {lab} | {c['n']} ({', '.join(map(str, c['runs']))}) | {c['mean']:+.2f} | {c['rmse']:.2f} |")
+    # the same points for every code: those where YADE's law, Eq. 7 every step and LIGGGHTS cdt all have an angle,
+    # all of them and those EDEM did not flag (*)
+    trio = ["paper", "paper_eq7", "liggghts_cdt"]
+    common = df[np.all([np.isfinite(df[k]) for k in trio if k in df], axis=0)] if all(k in df for k in trio) else df.iloc[:0]
+    for name, sub in (("all common points", common), ("common points EDEM did not flag", common[common["edem_flags"] == ""])):
+        if sub.empty:
+            continue
+        runs = ", ".join(str(int(r)) for r in sub["run"])
+        out += ["", f"RMSE against EDEM on the same {len(sub)} points ({name}: {runs}): " + "; ".join(
+            f"{lab} {comparisons(sub, 'edem', key)['rmse']:.2f} (mean {comparisons(sub, 'edem', key)['mean']:+.2f})"
+            for key, lab in cols[1:] if key in trio) + " deg"]
     out += ["", "| LIGGGHTS cdt against | points | mean (LIGGGHTS - other) | RMSE |", "|---|---:|---:|---:|"]
     for key, lab in cols:
         if key.startswith("liggghts"):

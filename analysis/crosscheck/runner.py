@@ -26,6 +26,7 @@ dropped). LIGGGHTS is started with a list of arguments (no shell), at ``nice -n 
 """
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import glob
 import json
@@ -57,6 +58,7 @@ LIGGGHTS = "/usr/bin/liggghts"
 CHECKPOINT = "checkpoint.json"
 POLL_S = 1.0
 CODE = "liggghts_cdt"
+RETRY_INSERT_FLOOR = 0.25   # drum radii: the insertion box's floor for a second fill when a heap blocked the first
 
 
 def find_liggghts(path: str | None = None) -> str:
@@ -544,6 +546,18 @@ def run_point(case: Case, root: str, exe: str | None = None, nice: int = 19, log
     except BlockingIOError:
         raise InputError(f"{final} is being computed by another process") from None
     try:
-        return PointRun(case, final, exe, nice=nice, log=log).run()
+        summary = PointRun(case, final, exe, nice=nice, log=log).run()
+        if (summary["status"] == "failed" and "insertion incomplete" in (summary.get("failure") or "")
+                and case.insert_floor < RETRY_INSERT_FLOOR):
+            # a steep heap reached the insertion box: keep the failed fill, fill again from a higher box
+            aside = final + "_fill_failed"
+            if os.path.exists(aside):
+                shutil.rmtree(aside)
+            os.replace(final, aside)
+            log(f"crosscheck: {case.label}: fill incomplete ({summary['failure']}); kept as {aside}, filling again "
+                f"with the insertion box from {RETRY_INSERT_FLOOR} R")
+            summary = PointRun(dataclasses.replace(case, insert_floor=RETRY_INSERT_FLOOR), final, exe, nice=nice,
+                               log=log).run()
+        return summary
     finally:
         os.close(lock)

@@ -1,6 +1,7 @@
 """The driver's per-sample measurement and phase rules (analysis.crosscheck.runner): the YADE drum's rules
 (yade_scripts/drum_run.py) with the preset's thresholds, checked on constructed samples."""
 import json
+import os
 import math
 
 import numpy as np
@@ -103,3 +104,27 @@ def test_drum_orientation_follows_the_turning_time(case):
     assert runner.drum_quat(case, 0.5, None) == (1.0, 0.0, 0.0, 0.0)
     w, x, y, z = runner.drum_quat(case, 1.0 + 0.6, 1.0)                    # a quarter turn in 0.6 s at 25 rpm
     assert (w, y) == pytest.approx((math.cos(math.pi / 4), math.sin(math.pi / 4)))
+
+
+def test_a_blocked_fill_is_kept_aside_and_filled_again_from_a_higher_box(case, tmp_path, monkeypatch):
+    """run_point's retry, with a stand-in for the LIGGGHTS point (no LIGGGHTS): the first fill is incomplete."""
+    from analysis.study import run_files
+    floors = []
+
+    class FakePoint:
+        def __init__(self, c, final, exe, nice=19, log=print):
+            self.c, self.final = c, final
+
+        def run(self):
+            floors.append(self.c.insert_floor)
+            os.makedirs(self.final, exist_ok=True)
+            failed = self.c.insert_floor < 0.2
+            s = {"status": "failed" if failed else "ok", "run": 4, "params": {}, "angle": {}, "dt": 1.0, "steps": 1,
+                 "wall_time_s": 1.0, "failure": "619 of 627 ... insertion incomplete or particles lost" if failed else None}
+            run_files.write_summary(self.final, s)
+            return run_files.read_summary(self.final)
+
+    monkeypatch.setattr(runner, "PointRun", FakePoint)
+    s = runner.run_point(case, str(tmp_path), exe="/bin/true", log=lambda *a: None)
+    assert floors == [-0.05, 0.25] and s["status"] == "ok"
+    assert run_files.read_summary(str(tmp_path / "run27_fill_failed"))["status"] == "failed"

@@ -215,9 +215,13 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         if f"{key}_wall_s" not in df:
             continue
         for _, r in df[np.isfinite(df[f"{key}_wall_s"].astype(float))].iterrows():
-            out.append(f"| {int(r['run'])} | {lab} | {r[f'{key}_com']:.2f} ({r[f'{key}_com_sd']:.2f}) | "
-                       f"{r[f'{key}_wall_ratio']:.2f} | {r[f'{key}_end_s']:.2f} | {r[f'{key}_wall_s']:.0f} | "
-                       f"{r[f'{key}_cpu_s']:.0f} | {r[f'{key}_cpu_s_per_sim_s']:.1f} | {r[f'{key}_date']} |")
+            def n(col: str, fmt: str) -> str:
+                v = float(r[f"{key}_{col}"])
+                return format(v, fmt) if math.isfinite(v) else "-"
+            failed = "" if math.isfinite(float(r[key])) else " (failed: no angle)"
+            out.append(f"| {int(r['run'])} | {lab} | {n('com', '.2f')} ({n('com_sd', '.2f')}) | "
+                       f"{n('wall_ratio', '.2f')} | {n('end_s', '.2f')} | {n('wall_s', '.0f')} | "
+                       f"{n('cpu_s', '.0f')} | {n('cpu_s_per_sim_s', '.1f')} | {r[f'{key}_date']}{failed} |")
     return "\n".join(out) + "\n"
 
 

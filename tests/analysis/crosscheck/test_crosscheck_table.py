@@ -36,3 +36,16 @@ def test_a_point_never_run_in_liggghts_is_pending_not_a_number():
     assert r["edem"] == pytest.approx(46.24)                     # Table 2, run 1
     assert not np.isfinite(r["liggghts_cdt"]) and r["liggghts_cdt_flags"] == "pending"
     assert "| 1 |" in table.markdown(df, study)
+
+
+def test_a_failed_point_is_marked_failed_in_the_cost_table_not_nan():
+    """A LIGGGHTS point that ran but gave no angle (run 4's incomplete fill, committed as failed): its cost row
+    says so and prints no 'nan'."""
+    study = load_study(ROOT / "studies" / "acerola_ccd")
+    df = table.build_table(study, points=(4,))
+    r = df.iloc[0]
+    assert r["liggghts_cdt_flags"] == "failed" and not np.isfinite(r["liggghts_cdt"])
+    md = table.markdown(df, study)
+    cost = md.split("## LIGGGHTS points: bed and cost", 1)[1]
+    row = next(ln for ln in cost.splitlines() if ln.startswith("| 4 | LIGGGHTS cdt |"))
+    assert "(failed: no angle)" in row and "nan" not in row

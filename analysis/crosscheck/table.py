@@ -216,9 +216,10 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
             continue
         for _, r in df[np.isfinite(df[f"{key}_wall_s"].astype(float))].iterrows():
             def n(col: str, fmt: str) -> str:
-                v = float(r[f"{key}_{col}"])
-                return format(v, fmt) if math.isfinite(v) else "-"
-            failed = "" if math.isfinite(float(r[key])) else " (failed: no angle)"
+                v = pd.to_numeric(r[f"{key}_{col}"], errors="coerce")
+                return format(float(v), fmt) if pd.notna(v) and math.isfinite(float(v)) else "-"
+            angle = pd.to_numeric(r[key], errors="coerce")
+            failed = "" if pd.notna(angle) and math.isfinite(float(angle)) else " (failed: no angle)"
             out.append(f"| {int(r['run'])} | {lab} | {n('com', '.2f')} ({n('com_sd', '.2f')}) | "
                        f"{n('wall_ratio', '.2f')} | {n('end_s', '.2f')} | {n('wall_s', '.0f')} | "
                        f"{n('cpu_s', '.0f')} | {n('cpu_s_per_sim_s', '.1f')} | {r[f'{key}_date']}{failed} |")

@@ -49,6 +49,7 @@ from analysis.crosscheck.liggghts_input import (RESTART_EVERY_SAMPLES, Case, cas
                                                 segment_input)
 from analysis.errors import InputError
 from analysis.model import angle as angle_mod
+from analysis.model import run_stats
 from analysis.model.flow_field import flow_summary
 from analysis.model.steady_state import is_steady, standard_error
 from analysis.study import frames as frames_mod
@@ -173,28 +174,10 @@ def measure_done(rows: list[dict], t0: float, t: float, case: Case) -> bool:
 
 
 def summarize_angles(rows: list[dict], case: Case, flags: list[str]) -> dict:
-    """The measuring phase's numbers and the run's flags, as the YADE drum's finish() computes them."""
-    meas = [r for r in rows if r["phase"] == "measure"]
-    ang = np.array([r.get("angle_deg", np.nan) for r in meas], dtype=float)
-    com = np.array([r.get("com_angle_deg", np.nan) for r in meas], dtype=float)
-    wall_ratio = float(np.nanmean([r["wall_rotation_ratio"] for r in meas])) if meas else float("nan")
-    flags = list(flags)
-    if meas and wall_ratio < case.settings["slip_ratio"]:
-        flags.append(f"bed slips on the wall: wall-layer rotation {wall_ratio:.2f} of the drum's")
-    fin = ang[np.isfinite(ang)]
-    if meas and len(fin) < 0.8 * len(ang):
-        flags.append("free surface unreadable in more than 20 % of samples")
-    return {
-        "flags": flags,
-        "angle": {"mean_deg": float(np.mean(np.abs(fin))) if len(fin) else None,
-                  "std_deg": float(np.std(np.abs(fin), ddof=1)) if len(fin) > 1 else None,
-                  "se_deg": standard_error(np.abs(fin)) if len(fin) > 1 else None,
-                  "n_samples": int(len(fin)), "method": "free-surface line fit, central 60 % of chord"},
-        "com_angle": {"mean_deg": float(np.nanmean(np.abs(com))) if len(com) else None,
-                      "std_deg": float(np.nanstd(np.abs(com), ddof=1)) if len(com) > 1 else None,
-                      "method": "bed centre of mass about the axis, from the downward vertical"},
-        "wall_rotation_ratio": wall_ratio,
-    }
+    """The measuring phase's numbers and the run's flags, by the YADE drum's own rules (analysis.model.run_stats)."""
+    angle, com_angle = run_stats.angle_statistics(rows)
+    return {"flags": run_stats.run_flags(rows, flags, case.settings["slip_ratio"]), "angle": angle,
+            "com_angle": com_angle, "wall_rotation_ratio": run_stats.wall_rotation_ratio(rows)}
 
 
 def drum_quat(case: Case, t: float, t_spin: float | None) -> tuple[float, float, float, float]:

@@ -30,9 +30,11 @@ from typing import Callable
 
 from analysis.errors import InputError
 from analysis.paths import BATCH, DRUM, LAUNCHER, ROOT
-from analysis.study import run_files
+from analysis.study import run_check, run_files
 from analysis.study.jobtable import read_jobtable, write_jobtable
-from analysis.study import run_check
+
+OURS = (BATCH, LAUNCHER, DRUM)      # what the runner starts: yade-batch, the launcher, the drum script
+
 
 @dataclass
 class RunState:
@@ -170,7 +172,7 @@ def group_members(pgid: int) -> list[int]:
     return pids
 
 
-def _ours(pid: int, ours=(BATCH, LAUNCHER, DRUM)) -> bool:
+def _ours(pid: int, ours=OURS) -> bool:
     """True if ``pid``'s command line is yade-batch (batch.py) or one of our jobs (launcher, drum.py)."""
     try:
         with open(f"/proc/{pid}/cmdline", "rb") as f:
@@ -180,7 +182,7 @@ def _ours(pid: int, ours=(BATCH, LAUNCHER, DRUM)) -> bool:
     return any(str(p) in cmd for p in ours)
 
 
-def stop_group(pgid: int, grace_s: float = 3.0, ours=(BATCH, LAUNCHER, DRUM)) -> int:
+def stop_group(pgid: int, grace_s: float = 3.0, ours=OURS) -> int:
     """SIGTERM, then SIGKILL, the runner-started processes of group ``pgid`` (command lines naming one of
     ``ours``); how many there were."""
     victims = [p for p in group_members(pgid) if _ours(p, ours)]
@@ -220,7 +222,6 @@ def stop_leftover_jobs(runs_dir: str, out, label: str = "ccd") -> None:
         print(f"[{label}] stopped {n} leftover process(es) of an interrupted pipeline (process group {pgid}); "
               f"their runs start again", file=out, flush=True)
     os.unlink(path)
-
 
 
 def run_batch(runs_dir: str, table_name: str, rows: list[dict], track: Callable[[], list[RunState]],

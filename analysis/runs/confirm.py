@@ -28,7 +28,7 @@ import pandas as pd
 
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
-from analysis.report.document import write_report
+from analysis.report import document
 from analysis.runs import slurm
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.stats.calibration import calibrate
@@ -36,7 +36,6 @@ from analysis.study import run_files
 from analysis.study.definition import check_range, load_study
 from analysis.study.jobtable import number_cell, PARAM_COLUMNS, quote_name
 from analysis.study.presets import preset_settings
-from analysis.report import document as report
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -56,7 +55,7 @@ def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 10
     ``source``: "preset" = the surface fitted to the preset's own runs; "table2" = the refit of the
     paper's Table 2 (EDEM), whatever the preset has run."""
     check_source(source)
-    c = report.build_context(study_dir, preset)
+    c = document.build_context(study_dir, preset)
     if source == "table2":
         fit, what = c.comparison.refit, "refit of the paper's Table 2 (EDEM), run 21 excluded"
     else:
@@ -120,7 +119,7 @@ def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, sour
     sets, meta = calibrated_sets(study_dir, preset, n_sets, source=source)
     cols = study.factor_keys + [f.name for f in study.factors] + ["distance", "pred", "pi_low", "pi_high"]
     plan = {**meta, "preset": preset, "made": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "sets": [{"name": f"{prefix}{k:02d}", "run": base + k, **{c: float(r[c]) for c in cols}}
+            "sets": [{"name": replicate_name(prefix, k, 1), "run": base + k, **{c: float(r[c]) for c in cols}}
                      for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
     if write:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -155,7 +154,11 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     sets = pd.DataFrame(plan["sets"][:n_sets])
     rows = job_rows(study, sets, study_dir, preset, threads, source, replicates)
     folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
-    todo = [row for row, (_, folder) in zip(rows, folders) if not run_files.is_complete(folder)]
+
+    def unfinished() -> list[int]:
+        return [r for r, folder in folders if not run_files.is_complete(folder)]
+    pending = set(unfinished())
+    todo = [row for row in rows if int(row["run"]) in pending]
     print(f"[confirm] preset {preset}: {len(sets)} set(s) x {replicates} replicate(s) calibrated on the surface "
           f"{plan.get('surface', '')}, {len(rows) - len(todo)} already run, {len(todo)} to run",
           file=out, flush=True)
@@ -163,13 +166,11 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
         print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "
               "at " + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
     if scheduler == "slurm" and not collect_only:
-        partition = slurm.check_name("--partition", partition if partition is not None
-                                     else os.environ.get("SLURM_PARTITION"))
-        account = slurm.check_name("--account", account if account is not None else os.environ.get("SLURM_ACCOUNT"))
+        partition, account = slurm.partition_and_account(partition, account)
         collect = (f"confirm --study {os.path.abspath(study_dir)} --preset {preset} --sets {n_sets} "
                    f"--replicates {replicates} --surface {source} --threads {threads} --collect-only")
         return slurm.submit(study, study_dir, preset, rows, lambda verify: folder_states(folders, verify=verify),
-                            lambda: [r for r, folder in folders if not run_files.is_complete(folder)], threads,
+                            unfinished, threads,
                             partition, account, dry_run, wait, poll_s, out, name=prefix, collect_args=collect,
                             verb="confirm" if source == "preset" else "transfer")
     if todo and not collect_only:
@@ -188,5 +189,5 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
             phi = (s.get("angle") or {}).get("mean_deg")
             print(f"[confirm] {name}: YADE {phi:.2f} deg (experiment {plan['target_deg']:g})", file=out, flush=True)
     if report:
-        print(f"[confirm] report: {write_report(study_dir, preset)}", file=out, flush=True)
+        print(f"[confirm] report: {document.write_report(study_dir, preset)}", file=out, flush=True)
     return 1 if failed else 0

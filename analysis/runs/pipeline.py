@@ -29,7 +29,6 @@ from analysis.study.jobtable import jobtable_rows
 from analysis.study.presets import preset_settings, run_folder
 
 
-
 def run_states(study_dir: str, preset: str, runs: list[int], verify: bool = False) -> list[RunState]:
     """Where each design run stands, from its folder alone (analysis.runs.batch_runner.folder_states)."""
     return folder_states([(r, run_folder(study_dir, preset, r)) for r in runs], verify=verify)

@@ -35,10 +35,10 @@ import shutil
 import subprocess
 import sys
 import time
-from typing import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from string import Template
+from typing import Callable
 
 from analysis.paths import DRUM, LAUNCHER, ROOT
 from analysis.runs import pipeline
@@ -144,6 +144,12 @@ def check_name(flag: str, value: str | None) -> str | None:
         raise InputError(f"{flag} {value!r}: not a SLURM name (allowed: letters, digits, _ . - and commas "
                          f"between partitions)")
     return value
+
+
+def partition_and_account(partition: str | None, account: str | None) -> tuple[str | None, str | None]:
+    """--partition / --account, else $SLURM_PARTITION / $SLURM_ACCOUNT, each checked (:func:`check_name`)."""
+    return (check_name("--partition", partition if partition is not None else os.environ.get("SLURM_PARTITION")),
+            check_name("--account", account if account is not None else os.environ.get("SLURM_ACCOUNT")))
 
 
 def _job_name(study, preset: str) -> str:
@@ -387,8 +393,7 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
     """Submit the pending runs as an array + the collect job (or print the scripts: ``dry_run``).
 
     Returns 0 once submitted (``wait``: the collect job's exit status, 0 ok, 1 some run failed)."""
-    partition = check_name("--partition", partition if partition is not None else os.environ.get("SLURM_PARTITION"))
-    account = check_name("--account", account if account is not None else os.environ.get("SLURM_ACCOUNT"))
+    partition, account = partition_and_account(partition, account)
     if not math.isfinite(poll_s) or poll_s <= 0:
         raise InputError(f"--poll {poll_s!r}: must be a number of seconds > 0")
     study = load_study(study_dir)

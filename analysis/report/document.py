@@ -590,7 +590,7 @@ def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
         lines += ["", "![angle estimators per run](estimators.png)", "",
                   "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
                   "time-averaged interface is one value) and EDEM's angle of the same design line (black)."]
-    return lines + [""] + _estimator_lines(pd.DataFrame(readings).fillna(value=math.nan))
+    return lines + [""] + _estimator_lines(pd.DataFrame(readings))
 
 
 def _estimator_lines(readings: pd.DataFrame) -> list[str]:

@@ -22,7 +22,7 @@ help:
 	@echo "make ccd SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a] [WAIT=1]   the same as a SLURM job array"
 	@echo "make ccd-dry                               print the sbatch scripts SCHEDULER=slurm would submit"
 	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
-	@echo "make confirm [SETS=1] [REPLICATES=1]       simulate the set(s) calibrated on the preset's own surface"
+	@echo "make confirm [SETS=1] [REPLICATES=1] [MEASURE=s] simulate the set(s) calibrated on the preset's own surface"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
@@ -75,10 +75,11 @@ ccd-dry:
 ccd-status:
 	$(PYTHON) -m analysis ccd $(CCD_ARGS) --status
 
-# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1]: simulate the calibrated set(s) of the preset's surface again
+# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1] [MEASURE=s]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1
 REPLICATES ?= 1
 CONFIRM_ARGS = --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) \
+	$(if $(MEASURE),--measure-time $(MEASURE)) \
 	--threads $(THREADS) --scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) \
 	$(if $(ACCOUNT),--account $(ACCOUNT)) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
 .PHONY: confirm

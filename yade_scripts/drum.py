@@ -8,7 +8,8 @@ Parameters come from one line of a yade-batch job table (``YADE_BATCH=table:line
 Phases (all times simulated seconds, criteria in the study's [presets.NAME]):
 fill (random non-overlapping clumps) -> settle (drum at rest until kinetic energy per particle is
 small) -> spin-up (drum at 25 rpm until the angle's running mean is steady) -> measure (sample
-the angle every ``sample_interval`` until its standard error is below ``target_se_deg``).
+the angle every ``sample_interval`` until its standard error is below ``target_se_deg``; a table column
+``measure_time`` > 0 fixes the measuring phase's length instead, as ``make confirm MEASURE=s`` writes).
 Output, in ``<out>`` (written in ``<out>.partial`` and renamed when complete): summary.json,
 timeseries.csv, snapshot.csv.gz, cross_section.png, progress.json (while running).
 Checkpoints: every DRUM_CHECKPOINT_S wall seconds (default 600) the scene and the run's state go to
@@ -23,7 +24,7 @@ utils.readParamsFromTable(
     noTableOk=True,
     run=27, shear_modulus=6.0e6, restitution=0.5, static_friction=0.5, rolling_friction=0.125,
     interface_energy=0.06, poisson_ratio=0.25,
-    preset="smoke", study="studies/acerola_ccd", out="", seed=0,
+    preset="smoke", study="studies/acerola_ccd", out="", seed=0, measure_time=0.0,
 )
 from yade.params import table  # noqa: E402
 

@@ -23,7 +23,7 @@ from analysis.model.contact_params import rayleigh_time
 from analysis.errors import InputError
 from analysis.model.flow_field import flow_summary
 from analysis.model.packing import place_particles
-from analysis.study.presets import load_template, preset_settings, run_folder, validate_params
+from analysis.study.presets import load_template, preset_settings, run_folder, validate_params, with_measure_time
 from analysis.model import run_stats
 from analysis.model.steady_state import is_steady, standard_error
 from analysis.study.drum_state import PHASES, DrumState
@@ -65,10 +65,13 @@ def _sphere_positions(member_ids: np.ndarray) -> np.ndarray:
 class DrumRun:
     """State and phases of one run."""
 
-    def __init__(self, params: dict, study_dir: str, preset_name: str, out_dir: str, seed: int):
+    def __init__(self, params: dict, study_dir: str, preset_name: str, out_dir: str, seed: int,
+                 measure_time: float = 0.0):
+        """``measure_time`` > 0 [simulated s]: a measuring phase of exactly that length (the preset's
+        measure_min_time = measure_max_time = it; a confirmation's longer window); 0: the preset's."""
         self.study = load_study(study_dir)
         self.preset_name = preset_name
-        self.preset = preset_settings(self.study, preset_name)
+        self.preset = with_measure_time(preset_settings(self.study, preset_name), measure_time)
         self.params = params
         self.out_dir = out_dir
         self.work = out_dir + ".partial"
@@ -444,6 +447,7 @@ def run_from_table(table, yade_batch: str) -> int:
     # one seed per run (study seed + run id): replicated design points get independent fills,
     # so the centre replicates measure pure error; a table 'seed' column overrides it
     seed = int(table.seed) or (load_study(study_dir).seed + params["run"])
+    measure_time = float(table.measure_time)
     if run_files.is_complete(out):
         print(f"drum: {out} already complete, nothing to do")
         return 0
@@ -457,7 +461,7 @@ def run_from_table(table, yade_batch: str) -> int:
     if run_files.is_complete(out):          # published by another job between the first check and the lock
         print(f"drum: {out} already complete, nothing to do")
         return 0
-    run = DrumRun(params, study_dir, preset, out, seed)
+    run = DrumRun(params, study_dir, preset, out, seed, measure_time)
     if not run.resume():
         run_files.start_work_dir(run.work)
         run.build()

@@ -12,6 +12,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sets", type=int, default=1, help="how many calibrated sets (nearest the centre first)")
     p.add_argument("--replicates", type=int, default=1, help="runs of each set, one seed (fill) each: folders "
                    "confirmKK, confirmKKr02, ... (the report gives their mean and its standard error)")
+    p.add_argument("--measure-time", type=float, default=None, help="simulated seconds of each run's measuring "
+                   "phase (0: the preset's window; default: the plan's), fixed in the plan at its first call")
     p.add_argument("--jobs", type=int, default=1, help="simultaneous YADE jobs")
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job")
     p.add_argument("--new", action="store_true", help="recompute the sets from the current surface")
@@ -34,4 +36,4 @@ def run(args: argparse.Namespace) -> int:
                              new=args.new, report=not args.no_report, source=args.surface,
                              replicates=args.replicates, scheduler=args.scheduler, partition=args.partition,
                              account=args.account, dry_run=args.dry_run, wait=args.wait, poll_s=args.poll,
-                             collect_only=args.collect_only)
+                             collect_only=args.collect_only, measure_time=args.measure_time)

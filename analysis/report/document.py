@@ -325,12 +325,14 @@ def _replicate_lines(c: Context, conf: pd.DataFrame) -> list[str]:
     means = means[means["n"] > 1]
     if not len(means):
         return []
-    rows = [[f"set {int(m.set)}", str(int(m.n)), f"{m.phi_mean:.2f}", f"{m.phi_se:.2f}",
+    rows = [[f"set {int(m.set)}", str(int(m.n)), f"{m.phi_mean:.2f}", f"{m.phi_se:.2f}", f"{m.phi_se_runs:.2f}",
              f"{m.phi_mean - c.target:+.2f}", f"{m.run_se_mean:.2f}"] for m in means.itertuples()]
-    return ["Replicates of a set differ only in seed (fill and sampling): their mean, and the standard error "
-            "of that mean from their spread (sd / sqrt(n)); the last column is the runs' own mean SE.", ""] + \
-        md_table(["set", "runs", "mean phi [deg]", "SE of mean [deg]", f"mean - {c.target:g}", "mean run SE [deg]"],
-                 rows, "lrrrrr") + [""]
+    return ["Replicates of a set differ only in seed (fill and sampling): their mean, and two standard errors of "
+            "that mean: from their spread (sd / sqrt(n); fill-to-fill and sampling together, itself uncertain "
+            "with few runs) and from the runs' own SEs (sqrt(sum SE_i^2) / n; sampling alone). Judge the mean "
+            "by the larger.", ""] + \
+        md_table(["set", "runs", "mean phi [deg]", "SE of mean, spread [deg]", "SE of mean, runs' SEs [deg]",
+                  f"mean - {c.target:g}", "mean run SE [deg]"], rows, "lrrrrrr") + [""]
 
 
 def section_confirmation(c: Context) -> list[str]:

@@ -234,10 +234,11 @@ def default_results_path(study_dir: str | Path, preset: str) -> Path:
 
 def replicate_means(conf: pd.DataFrame) -> pd.DataFrame:
     """One row per confirmation set with a measured angle: n replicates, mean phi [deg], the standard error of
-    that mean from the replicates' spread (sd / sqrt(n), n >= 2; NaN for one run) and the mean of the runs'
-    own SEs (their measuring-phase noise alone). Replicates differ in seed, hence fill: their spread holds
-    fill-to-fill and time-sampling variation together."""
-    cols = ["set", "n", "phi_mean", "phi_se", "run_se_mean"]
+    that mean from the replicates' spread (``phi_se``: sd / sqrt(n), n >= 2; NaN for one run), the same SE from
+    the runs' own SEs (``phi_se_runs``: sqrt(sum SE_i^2) / n, their measuring-phase noise alone) and the mean
+    of the runs' SEs. Replicates differ in seed, hence fill: their spread holds fill-to-fill and time-sampling
+    variation together; with few replicates it is itself uncertain, so judge a mean by the larger of the two."""
+    cols = ["set", "n", "phi_mean", "phi_se", "phi_se_runs", "run_se_mean"]
     if not len(conf):
         return pd.DataFrame(columns=cols)
     ok = conf[np.isfinite(conf["phi"].astype(float))]
@@ -245,6 +246,8 @@ def replicate_means(conf: pd.DataFrame) -> pd.DataFrame:
     for k, g in ok.groupby("set"):
         phi = g["phi"].astype(float).to_numpy()
         se = float(np.std(phi, ddof=1) / math.sqrt(len(phi))) if len(phi) > 1 else float("nan")
+        run_se = g["phi_se"].astype(float).to_numpy() if "phi_se" in g else np.full(len(phi), np.nan)
         rows.append({"set": int(k), "n": len(phi), "phi_mean": float(phi.mean()), "phi_se": se,
-                     "run_se_mean": float(g["phi_se"].astype(float).mean()) if "phi_se" in g else float("nan")})
+                     "phi_se_runs": float(np.sqrt(np.sum(run_se ** 2)) / len(phi)),
+                     "run_se_mean": float(run_se.mean())})
     return pd.DataFrame(rows, columns=cols)

@@ -35,7 +35,7 @@ from analysis.stats.calibration import calibrate
 from analysis.study import run_files
 from analysis.study.definition import check_range, load_study
 from analysis.study.jobtable import number_cell, PARAM_COLUMNS, quote_name
-from analysis.study.presets import preset_settings
+from analysis.study.presets import preset_settings, with_measure_time
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -84,9 +84,10 @@ def replicate_name(prefix: str, k: int, r: int) -> str:
 
 
 def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: int,
-             source: str = "preset", replicates: int = 1) -> list[dict[str, str]]:
+             source: str = "preset", replicates: int = 1, measure_time: float = 0.0) -> list[dict[str, str]]:
     """Job-table rows of the sets: description confirmKK[rRR] (transfer...), run 900 (950) + k (+ 1000 (r - 1)),
-    physical values, out. Replicates differ only in run id, hence seed, hence fill."""
+    physical values, out; ``measure_time`` > 0 [simulated s]: a column fixing the measuring phase's length
+    (yade_scripts/drum.py). Replicates differ only in run id, hence seed, hence fill."""
     prefix, base = check_source(source)
     rows = []
     ref = os.path.relpath(study_dir)
@@ -102,23 +103,34 @@ def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: in
             row["preset"] = quote_name(preset, "preset")
             row["study"] = quote_name(ref, "study path")
             row["out"] = quote_name(os.path.join(ref, "runs", preset, name), "out folder")
+            if measure_time:
+                row["measure_time"] = number_cell(float(measure_time), f"{name} column 'measure_time'")
             row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")
             rows.append(row)
     return rows
 
 
 def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, source: str = "preset",
-                       write: bool = True) -> dict:
+                       write: bool = True, measure_time: float | None = None) -> dict:
+    """The plan in ``<prefix>.json`` (made at the first call): the sets and the measuring window of all their
+    runs (``measure_time_s``, 0 = the preset's). ``measure_time`` None keeps the plan's; another value than the
+    plan's is an InputError (the replicates of a set would mix windows) unless ``new``."""
     prefix, base = check_source(source)
     study = load_study(study_dir)
     path = Path(study_dir) / "runs" / preset / f"{prefix}.json"
     if path.is_file() and not new:
         plan = json.loads(path.read_text(encoding="utf-8"))
+        planned = float(plan.get("measure_time_s", 0.0))
+        if measure_time is not None and float(measure_time) != planned:
+            raise InputError(f"confirm: {path} measures its runs for {planned:g} s (0: the preset's window); "
+                             f"--measure-time {measure_time:g} would mix windows among the replicates (--new: a new plan)")
         if len(plan["sets"]) >= n_sets:
             return plan
+        measure_time = planned
     sets, meta = calibrated_sets(study_dir, preset, n_sets, source=source)
     cols = study.factor_keys + [f.name for f in study.factors] + ["distance", "pred", "pi_low", "pi_high"]
     plan = {**meta, "preset": preset, "made": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "measure_time_s": float(measure_time or 0.0),
             "sets": [{"name": replicate_name(prefix, k, 1), "run": base + k, **{c: float(r[c]) for c in cols}}
                      for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
     if write:
@@ -131,13 +143,14 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
                       new: bool = False, report: bool = True, poll_s: float = 30.0, out=None,
                       source: str = "preset", replicates: int = 1, launcher=LAUNCHER, scheduler: str = "local",
                       partition: str | None = None, account: str | None = None, dry_run: bool = False,
-                      wait: bool = False, collect_only: bool = False) -> int:
+                      wait: bool = False, collect_only: bool = False, measure_time: float | None = None) -> int:
     """Plan (or reuse) the sets, run the unfinished ones (each ``replicates`` times, one seed each), rewrite the
     report; 0 ok, 1 a run failed. ``scheduler`` "local": through the batch runner of ``make ccd``
     (analysis.runs.batch_runner: the preset's lock, signals, process group); "slurm": as one SLURM array and a
     collect job (analysis.runs.slurm.submit, the path of ``make ccd SCHEDULER=slurm``; ``dry_run`` prints the
     scripts, ``wait`` blocks for the collect job). ``collect_only``: compute nothing, report what is there (what
-    the SLURM collect job runs). ``launcher``: the local job executable (tests pass a stand-in)."""
+    the SLURM collect job runs). ``measure_time`` [simulated s]: each run's measuring window (0: the preset's;
+    None: the plan's), fixed in the plan. ``launcher``: the local job executable (tests pass a stand-in)."""
     out = sys.stdout if out is None else out
     for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads), ("--replicates", replicates)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -146,13 +159,16 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
         raise InputError(f"--scheduler {scheduler!r}: unknown scheduler (allowed: local, slurm)")
     if scheduler != "slurm" and (dry_run or wait or partition or account):
         raise InputError("--dry-run, --wait, --partition, --account: only with --scheduler slurm")
+    if measure_time is not None:
+        with_measure_time({}, measure_time)         # the one check of the value
     prefix, _ = check_source(source)
     study = load_study(study_dir)
     preset_settings(study, preset)
     runs_dir = Path(study_dir) / "runs" / preset
-    plan = _load_or_make_plan(study_dir, preset, n_sets, new, source, write=not dry_run)
+    plan = _load_or_make_plan(study_dir, preset, n_sets, new, source, write=not dry_run, measure_time=measure_time)
     sets = pd.DataFrame(plan["sets"][:n_sets])
-    rows = job_rows(study, sets, study_dir, preset, threads, source, replicates)
+    window = float(plan.get("measure_time_s", 0.0))
+    rows = job_rows(study, sets, study_dir, preset, threads, source, replicates, window)
     folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
 
     def unfinished() -> list[int]:
@@ -160,7 +176,8 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     pending = set(unfinished())
     todo = [row for row in rows if int(row["run"]) in pending]
     print(f"[confirm] preset {preset}: {len(sets)} set(s) x {replicates} replicate(s) calibrated on the surface "
-          f"{plan.get('surface', '')}, {len(rows) - len(todo)} already run, {len(todo)} to run",
+          f"{plan.get('surface', '')}, measuring {f'{window:g} s' if window else 'as the preset'}, "
+          f"{len(rows) - len(todo)} already run, {len(todo)} to run",
           file=out, flush=True)
     for k, r in enumerate(sets.itertuples(index=False), start=1):
         print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "

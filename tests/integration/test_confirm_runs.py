@@ -120,7 +120,8 @@ def test_replicates_run_once_each_and_the_preset_lock_is_shared_with_make_ccd(st
     from analysis.report.document import write_report
     md = write_report(study_dir, PRESET, n_starts=4, with_figures=False).read_text()
     phi = 50 + a["params"]["rolling_friction"]                  # what the stand-in wrote, twice
-    assert f"| set 1 | 2 | {phi:.2f} | 0.00 | {phi - 52.6:+.2f} | 0.30 |" in md
+    # two equal angles: no spread; from the runs' own SEs (0.30 each) sqrt(2 x 0.09) / 2 = 0.21
+    assert f"| set 1 | 2 | {phi:.2f} | 0.00 | 0.21 | {phi - 52.6:+.2f} | 0.30 |" in md
     with PipelineLock(str(runs)):
         with pytest.raises(InputError, match="another 'make ccd' or 'make confirm' is running"):
             confirm.run_confirmations(str(study_dir), PRESET, n_sets=1, replicates=3, report=False,

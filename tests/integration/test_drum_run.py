@@ -40,6 +40,7 @@ OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'ro
 RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") + \
     "object_rolling_every = 1\nobject_rolling_demand_every = 10\n"
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
+WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +50,7 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + DAMAGED)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + DAMAGED + WINDOW)
     table = base / "jobs.table"
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
@@ -148,20 +149,24 @@ def test_a_finished_run_is_not_recomputed(tiny_run):
     assert (folder / "summary.json").read_bytes() == before
 
 
-def _centre_command(study, preset: str, **env_extra) -> tuple[list[str], dict]:
-    """Command and environment of run 27 (centre point) of ``preset``, as yade-batch would start it."""
+def _centre_command(study, preset: str, columns: dict | None = None, **env_extra) -> tuple[list[str], dict]:
+    """Command and environment of run 27 (centre point) of ``preset``, as yade-batch would start it;
+    ``columns``: more job-table columns (name -> cell)."""
     table = study.parent / f"{preset}.table"
+    extra = columns or {}
     table.write_text(
-        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
-        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 '{preset}' '{study}'\n")
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study"
+        + "".join(f" {k}" for k in extra) + "\n"
+        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 '{preset}' '{study}'" + "".join(f" {v}" for v in extra.values())
+        + "\n")
     env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT, **env_extra)
     return [sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
             os.path.join(ROOT, "yade_scripts", "drum.py")], env
 
 
-def _centre_run(study, preset: str, **env_extra) -> subprocess.CompletedProcess:
+def _centre_run(study, preset: str, columns: dict | None = None, **env_extra) -> subprocess.CompletedProcess:
     """Run 27 (centre point) of ``preset`` through the launcher, to the end."""
-    cmd, env = _centre_command(study, preset, **env_extra)
+    cmd, env = _centre_command(study, preset, columns, **env_extra)
     return subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
@@ -196,6 +201,24 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     assert abs(calls - s["steps"] / s["preset_settings"]["object_rolling_every"]) <= 2
     assert 0 < rec["applied_Nm"] <= rec["demanded_Nm"] and 0 <= rec["share_capped"] <= 1
     assert rec["applied_over_demanded"] == pytest.approx(rec["applied_Nm"] / rec["demanded_Nm"])
+
+
+def test_a_measure_time_column_sets_the_measuring_window(tiny_run):
+    """A job-table column measure_time (what make confirm MEASURE=s writes) makes the measuring phase last
+    that long, past the preset's measure_max_time (0.14 s here) and whatever its SE; the summary records the
+    window it used."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    proc = _centre_run(study, "tinywindow", {"measure_time": "0.3"})
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    s = run_files.read_summary(str(study / "runs" / "tinywindow" / "run27"))
+    assert s is not None and s["failure"] is None
+    assert s["preset_settings"]["measure_min_time"] == s["preset_settings"]["measure_max_time"] == 0.3
+    with open(study / "runs" / "tinywindow" / "run27" / "timeseries.csv") as f:
+        t = [float(r["time"]) for r in csv.DictReader(f) if r["phase"] == "measure"]
+    interval = s["preset_settings"]["sample_interval"]
+    assert 0.3 - interval - 1e-9 <= t[-1] - t[0] <= 0.3 + 1e-9, (t[0], t[-1])
+    assert s["angle"]["n_samples"] == len(t) >= 14
 
 
 def _kill_at_checkpoint(study, preset: str, phase: str, min_phase_time: float) -> dict:

@@ -132,7 +132,8 @@ def test_collect_takes_the_flow_a_run_recorded_in_its_summary(tmp_path):
 
 
 def test_replicate_means_by_hand():
-    """Set 1: 50, 52, 54 deg -> mean 52, sd 2, SE 2 / sqrt(3); set 2 has one run (no spread, SE NaN);
+    """Set 1: 50, 52, 54 deg -> mean 52, sd 2, SE 2 / sqrt(3); set 2 has one run (no spread, SE NaN; its own SE
+    stands);
     a replicate without an angle is left out."""
     from analysis.results.runs_table import replicate_means
     conf = pd.DataFrame({"set": [1, 1, 1, 2, 2], "phi": [50.0, 52.0, 54.0, 48.0, np.nan],
@@ -140,4 +141,7 @@ def test_replicate_means_by_hand():
     m = replicate_means(conf).set_index("set")
     assert m.loc[1, "n"] == 3 and m.loc[1, "phi_mean"] == pytest.approx(52.0)
     assert m.loc[1, "phi_se"] == pytest.approx(2.0 / 3 ** 0.5) and m.loc[1, "run_se_mean"] == pytest.approx(1.0)
+    # from the runs' own SEs: sqrt(0.81 + 1.21 + 1.00) / 3
+    assert m.loc[1, "phi_se_runs"] == pytest.approx(3.02 ** 0.5 / 3)
+    assert m.loc[2, "phi_se_runs"] == pytest.approx(0.8)
     assert m.loc[2, "n"] == 1 and np.isnan(m.loc[2, "phi_se"])

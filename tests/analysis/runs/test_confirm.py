@@ -75,3 +75,24 @@ def test_replicates_get_their_own_folder_run_id_and_seed(study_dir):
     assert f"runs/{PRESET}/confirm01r03'" in rows[4]["out"]
     with pytest.raises(InputError, match="--replicates 0"):
         confirm.run_confirmations(str(study_dir), PRESET, n_sets=1, replicates=0, report=False)
+
+
+def test_a_longer_measuring_window_goes_into_the_table_and_the_plan(tmp_path):
+    """--measure-time S: every row carries a measure_time column of S (read back by the table parser), the
+    plan records it, and a later call with another window is refused before anything runs (the replicates of
+    a set would mix windows); no column without it (the drum then measures as its preset)."""
+    d = table2_study(tmp_path)
+    study = load_study(d)
+    sets, _ = confirm.calibrated_sets(str(d), PRESET, 1, n_starts=8)
+    sets["name"] = ["confirm01"]
+    rows = confirm.job_rows(study, sets, str(d), PRESET, 1, replicates=2, measure_time=4.5)
+    write_jobtable(d / "t.table", rows)
+    assert [r["measure_time"] for r in read_jobtable(d / "t.table")] == [4.5, 4.5]
+    assert "measure_time" not in confirm.job_rows(study, sets, str(d), PRESET, 1)[0]
+    plan = confirm._load_or_make_plan(str(d), PRESET, 1, new=False, measure_time=4.5)
+    assert plan["measure_time_s"] == 4.5
+    assert confirm._load_or_make_plan(str(d), PRESET, 1, new=False)["measure_time_s"] == 4.5
+    with pytest.raises(InputError, match="would mix windows"):
+        confirm.run_confirmations(str(d), PRESET, n_sets=1, measure_time=2.0, report=False)
+    with pytest.raises(InputError, match="measure time -1"):
+        confirm.run_confirmations(str(d), PRESET, n_sets=1, measure_time=-1.0, report=False)

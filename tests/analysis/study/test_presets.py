@@ -4,7 +4,7 @@ import shutil
 import pytest
 
 from analysis.errors import InputError
-from analysis.study.presets import load_template, preset_settings, validate_params
+from analysis.study.presets import load_template, preset_settings, validate_params, with_measure_time
 from analysis.study.definition import load_study
 
 STUDY = "studies/acerola_ccd"
@@ -76,3 +76,18 @@ def test_the_corrected_model_preset_applies_eq7_every_step():
     s = preset_settings(load_study(STUDY), "paper_eq7")
     assert (s["rolling_model"], s["object_rolling_every"], s["object_rolling_demand_every"]) == ("object", 1, 10)
     assert preset_settings(load_study(STUDY), "paper_object_rolling")["object_rolling_demand_every"] is None
+
+
+def test_a_measure_time_fixes_the_measuring_window_and_nothing_else():
+    """with_measure_time(settings, S): measure_min_time = measure_max_time = S, every other key as given;
+    0 leaves the preset's window; a negative or non-finite time is refused."""
+    paper = preset_settings(load_study(STUDY), "paper")
+    longer = with_measure_time(paper, 4.5)
+    assert longer["measure_min_time"] == longer["measure_max_time"] == 4.5
+    assert paper["measure_max_time"] == 2.0          # the preset itself is not changed
+    assert {k: v for k, v in longer.items() if not k.startswith("measure_")} == \
+        {k: v for k, v in paper.items() if not k.startswith("measure_")}
+    assert with_measure_time(paper, 0) == paper
+    for bad in (-1.0, float("nan"), float("inf"), True):
+        with pytest.raises(InputError, match="measure time"):
+            with_measure_time(paper, bad)

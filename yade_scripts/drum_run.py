@@ -25,7 +25,6 @@ from analysis.model.flow_field import flow_summary
 from analysis.model.packing import place_particles
 from analysis.study.presets import load_template, preset_settings, run_folder, validate_params, with_measure_time
 from analysis.model import run_stats
-from analysis.model.steady_state import is_steady, standard_error
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
 from yade_scripts import checkpoint, contact_model, scene
@@ -318,14 +317,13 @@ class DrumRun:
     def settle(self) -> None:
         pr = self.preset
         self._enter("settle")
-        ke_limit = 0.5 * self.mass * pr["settle_speed"] ** 2 * len(self.clumps)
-        t_end = pr["settle_max_time"]
+        ke_limit = run_stats.settle_energy_limit(self.mass, len(self.clumps), pr)
         while self.state.failure is None:
-            row = self.run_chunk("settle", t_end + pr["spinup_max_time"] + pr["measure_max_time"])
-            if O.time >= pr["settle_min_time"] and row.get("kinetic_energy", 0) < ke_limit:
-                break
-            if O.time >= t_end:
+            row = self.run_chunk("settle", pr["settle_max_time"] + pr["spinup_max_time"] + pr["measure_max_time"])
+            verdict = run_stats.settle_verdict(O.time, row.get("kinetic_energy", 0), ke_limit, pr)
+            if verdict == "unsettled":
                 self.state.flags.append(f"bed not settled at t={O.time:.2f} s (kinetic energy {row.get('kinetic_energy'):.3g} J)")
+            if verdict:
                 break
         self.state.t_settled = O.time
 
@@ -333,17 +331,15 @@ class DrumRun:
         pr = self.preset
         self.rotation.angularVelocity = self.omega
         t0 = self._enter("spinup")
-        win = max(2, int(round(pr["steady_window"] / pr["sample_interval"])))
         self.state.steady = False
         while self.state.failure is None:
             self.run_chunk("spinup", t0 + pr["spinup_max_time"] + pr["measure_max_time"])
             ang = [r["angle_deg"] for r in self.state.rows if r["phase"] == "spinup"]
-            if O.time - t0 >= pr["spinup_min_time"] and len(ang) >= 2 * win:
-                if is_steady(ang[-2 * win:-win], ang[-win:], pr["steady_tol_deg"]):
-                    self.state.steady = True
-                    break
-            if O.time - t0 >= pr["spinup_max_time"]:
+            verdict = run_stats.steady_verdict(ang, O.time - t0, pr)
+            self.state.steady = verdict == "steady"
+            if verdict == "not steady":
                 self.state.flags.append(f"no steady state within {pr['spinup_max_time']} s of rotation")
+            if verdict:
                 break
         self.state.t_steady = O.time
 
@@ -352,10 +348,9 @@ class DrumRun:
         t0 = self._enter("measure")
         while self.state.failure is None:
             self.run_chunk("measure", t0 + pr["measure_max_time"])
-            ang = np.array([r["angle_deg"] for r in self.state.rows if r["phase"] == "measure"])
-            if O.time - t0 >= pr["measure_min_time"]:
-                if standard_error(ang) <= pr["target_se_deg"] or O.time - t0 >= pr["measure_max_time"]:
-                    break
+            ang = [r["angle_deg"] for r in self.state.rows if r["phase"] == "measure"]
+            if run_stats.measure_done(ang, O.time - t0, pr):
+                break
         self.state.t_end = O.time
 
     # ------------------------------------------------------------------ record

@@ -8,7 +8,8 @@ How the phases are driven: LIGGGHTS only steps. Each LIGGGHTS process (a *segmen
 ``log.segNN``) dumps every sample (``sample_interval``) and writes restarts: every sample while the drum is
 at rest, every 5 samples (0.2 s) while it turns. This driver reads each dump as it appears, rebuilds the
 clumps (analysis.crosscheck.liggghts_dump), and applies the YADE drum's rules (yade_scripts/drum_run.py)
-with the same functions:
+with the same functions (analysis.model.run_stats: settle_verdict, steady_verdict, measure_done, and the
+run's flags and angle statistics at the end):
 
 * fill: LIGGGHTS inserts the clumps (insert/rate/region, 0.4 s) in the upper drum; then
 * settle (drum at rest): settled at the first sample with t >= settle_min_time and translational kinetic
@@ -51,7 +52,6 @@ from analysis.errors import InputError
 from analysis.model import angle as angle_mod
 from analysis.model import run_stats
 from analysis.model.flow_field import flow_summary
-from analysis.model.steady_state import is_steady, standard_error
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
 
@@ -140,37 +140,6 @@ def sample_row(case: Case, xyz: np.ndarray, radii: np.ndarray, clumps: ld.Clumps
     return row, failures, flags
 
 
-# --------------------------------------------------------------------------- the rules (pure)
-def settle_done(row: dict, case: Case, n: int) -> str | None:
-    """'settled', 'unsettled' (flag: settle_max_time reached) or None (go on), after a settle sample."""
-    s = case.settings
-    limit = 0.5 * case.mass * s["settle_speed"] ** 2 * n
-    if row["time"] >= s["settle_min_time"] and row.get("kinetic_energy", math.inf) < limit:
-        return "settled"
-    if row["time"] >= s["settle_max_time"]:
-        return "unsettled"
-    return None
-
-
-def spinup_done(rows: list[dict], t0: float, t: float, case: Case) -> str | None:
-    """'steady', 'not steady' (spinup_max_time reached) or None, after a spin-up sample."""
-    s = case.settings
-    win = max(2, int(round(s["steady_window"] / s["sample_interval"])))
-    ang = [r["angle_deg"] for r in rows if r["phase"] == "spinup"]
-    if t - t0 >= s["spinup_min_time"] - 1e-9 and len(ang) >= 2 * win:
-        if is_steady(ang[-2 * win:-win], ang[-win:], s["steady_tol_deg"]):
-            return "steady"
-    if t - t0 >= s["spinup_max_time"] - 1e-9:
-        return "not steady"
-    return None
-
-
-def measure_done(rows: list[dict], t0: float, t: float, case: Case) -> bool:
-    s = case.settings
-    ang = np.array([r.get("angle_deg", np.nan) for r in rows if r["phase"] == "measure"], dtype=float)
-    if t - t0 >= s["measure_min_time"] - 1e-9:
-        return standard_error(ang) <= s["target_se_deg"] or t - t0 >= s["measure_max_time"] - 1e-9
-    return False
 
 
 def summarize_angles(rows: list[dict], case: Case, flags: list[str]) -> dict:
@@ -389,21 +358,24 @@ class PointRun:
             return True
         end = False
         if phase == "settle":
-            res = settle_done(row, c, c.n_particles)
+            res = run_stats.settle_verdict(t, row.get("kinetic_energy", math.inf),
+                                           run_stats.settle_energy_limit(c.mass, c.n_particles, c.settings), c.settings)
             if res:
                 if res == "unsettled":
                     st["flags"].append(f"bed not settled at t={t:.2f} s (kinetic energy {row['kinetic_energy']:.3g} J)")
                 st.update(phase="spinup", phase_t0=t, t_spin=t, t_settled=t)
                 end = True
         elif phase == "spinup":
-            res = spinup_done(st["rows"], st["phase_t0"], t, c)
+            res = run_stats.steady_verdict([r["angle_deg"] for r in st["rows"] if r["phase"] == "spinup"],
+                                           t - st["phase_t0"], c.settings)
             if res:
                 st["steady"] = res == "steady"
                 if not st["steady"]:
                     st["flags"].append(f"no steady state within {c.settings['spinup_max_time']} s of rotation")
                 st.update(phase="measure", phase_t0=t, t_steady=t)
         elif phase == "measure":
-            if measure_done(st["rows"], st["phase_t0"], t, c):
+            if run_stats.measure_done([r.get("angle_deg", np.nan) for r in st["rows"] if r["phase"] == "measure"],
+                                      t - st["phase_t0"], c.settings):
                 st["done"] = True
                 st["t_end"] = t
                 end = True

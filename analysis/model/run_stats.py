@@ -1,4 +1,5 @@
-"""A drum run's verdict from its samples (pure; the drum calls these at the end of a run inside YADE).
+"""A drum run's phase rules and verdict from its samples (pure; the YADE drum, yade_scripts/drum_run.py, and the
+LIGGGHTS driver, analysis/crosscheck/runner.py, call the same functions after every sample and at the end).
 
 A sample row is what yade_scripts/drum_run.py records at each sample interval: ``phase`` (settle, spinup,
 measure), ``angle_deg`` and ``com_angle_deg`` (signed, deg; NaN where the surface could not be read) and
@@ -9,11 +10,54 @@ from __future__ import annotations
 
 import numpy as np
 
-from analysis.model.steady_state import standard_error
+from analysis.model.steady_state import is_steady, standard_error
 
 ANGLE_METHOD = "free-surface line fit, central 60 % of chord"
 COM_METHOD = "bed centre of mass about the axis, from the downward vertical"
 READABLE_SHARE = 0.8      # below this share of readable samples the run is flagged
+TIME_TOL_S = 1e-9         # a phase time within this of a preset limit counts as having reached it
+
+
+# --------------------------------------------------------------------------- when a phase ends
+def settle_energy_limit(clump_mass: float, n_particles: int, settings: dict) -> float:
+    """Translational kinetic energy [J] below which the bed counts as settled: 1/2 m settle_speed^2 per clump."""
+    return 0.5 * clump_mass * settings["settle_speed"] ** 2 * n_particles
+
+
+def settle_verdict(t: float, kinetic_energy: float, limit_j: float, settings: dict) -> str | None:
+    """After a settle sample at simulated time ``t`` [s] (the drum at rest since t = 0): 'settled' (from
+    settle_min_time on, kinetic energy below ``limit_j``), 'unsettled' (settle_max_time reached: flag it) or
+    None (go on)."""
+    if t >= settings["settle_min_time"] - TIME_TOL_S and kinetic_energy < limit_j:
+        return "settled"
+    if t >= settings["settle_max_time"] - TIME_TOL_S:
+        return "unsettled"
+    return None
+
+
+def steady_verdict(angles: list[float], t_in_phase: float, settings: dict) -> str | None:
+    """After a spin-up sample, ``t_in_phase`` [s] into the rotation, with that phase's angles so far [deg]:
+    'steady' (from spinup_min_time on, the last two steady_window windows agree: steady_state.is_steady),
+    'not steady' (spinup_max_time reached: flag it) or None (go on)."""
+    win = max(2, int(round(settings["steady_window"] / settings["sample_interval"])))
+    if t_in_phase >= settings["spinup_min_time"] - TIME_TOL_S and len(angles) >= 2 * win:
+        if is_steady(angles[-2 * win:-win], angles[-win:], settings["steady_tol_deg"]):
+            return "steady"
+    if t_in_phase >= settings["spinup_max_time"] - TIME_TOL_S:
+        return "not steady"
+    return None
+
+
+def measure_done(angles, t_in_phase: float, settings: dict) -> bool:
+    """After a measuring sample, ``t_in_phase`` [s] into the phase: done from measure_min_time on once the
+    standard error of the angles [deg] is <= target_se_deg, and at measure_max_time whatever it is."""
+    if t_in_phase < settings["measure_min_time"] - TIME_TOL_S:
+        return False
+    return standard_error(np.asarray(angles, dtype=float)) <= settings["target_se_deg"] \
+        or t_in_phase >= settings["measure_max_time"] - TIME_TOL_S
+
+
+# --------------------------------------------------------------------------- the run's verdict
 
 
 def measuring_rows(rows: list[dict]) -> list[dict]:

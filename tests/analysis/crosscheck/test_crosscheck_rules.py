@@ -1,5 +1,5 @@
-"""The driver's per-sample measurement and phase rules (analysis.crosscheck.runner): the YADE drum's rules
-(yade_scripts/drum_run.py) with the preset's thresholds, checked on constructed samples."""
+"""The driver's per-sample measurement (analysis.crosscheck.runner), checked on constructed samples; its phase
+rules are the YADE drum's own functions, tested in tests/analysis/model/test_run_stats.py."""
 import json
 import os
 import math
@@ -20,41 +20,6 @@ MASS, R = TEMPLATE["mass"], TEMPLATE["radius"]
 @pytest.fixture(scope="module")
 def case():
     return li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
-
-
-def test_settled_below_the_kinetic_energy_of_627_clumps_at_1_cm_per_s(case):
-    limit = 0.5 * MASS * 0.01 ** 2 * 627                     # paper preset: settle_speed 0.01 m/s
-    assert runner.settle_done({"time": 0.6, "kinetic_energy": 0.99 * limit}, case, 627) == "settled"
-    assert runner.settle_done({"time": 0.6, "kinetic_energy": 1.01 * limit}, case, 627) is None
-    assert runner.settle_done({"time": 0.05, "kinetic_energy": 0.0}, case, 627) is None      # settle_min_time 0.1
-    assert runner.settle_done({"time": 1.0, "kinetic_energy": 10 * limit}, case, 627) == "unsettled"
-
-
-def _rows(angles, phase, t0, dt=0.04):
-    return [{"phase": phase, "time": t0 + (k + 1) * dt, "angle_deg": a} for k, a in enumerate(angles)]
-
-
-def test_steady_after_two_agreeing_windows_of_0_4_s(case):
-    rng = np.random.default_rng(0)
-    flat = list(50 + 0.1 * rng.standard_normal(40))
-    # two 10-sample windows (0.4 s at 0.04 s) are needed: 19 samples are not enough, 20 are
-    rows = _rows(flat[:19], "spinup", 1.0)
-    assert runner.spinup_done(rows, 1.0, rows[-1]["time"], case) is None
-    rows = _rows(flat[:20], "spinup", 1.0)
-    assert runner.spinup_done(rows, 1.0, rows[-1]["time"], case) == "steady"
-    # a bed still rising by 0.5 deg per sample is not steady, and is given up at spinup_max_time 2.5 s
-    rising = _rows([30 + 0.5 * k for k in range(62)], "spinup", 1.0)
-    assert runner.spinup_done(rising[:40], 1.0, rising[39]["time"], case) is None
-    assert runner.spinup_done(rising, 1.0, 1.0 + 2.5, case) == "not steady"
-
-
-def test_measure_stops_at_half_a_degree_after_one_second_or_at_two(case):
-    quiet = _rows([50.0 + 0.2 * (-1) ** k for k in range(25)], "measure", 3.0)
-    assert not runner.measure_done(quiet[:24], 3.0, 3.0 + 0.96, case)      # measure_min_time 1.0 s
-    assert runner.measure_done(quiet, 3.0, 3.0 + 1.0, case)
-    noisy = _rows([50.0 + 8.0 * (-1) ** k for k in range(26)], "measure", 3.0)
-    assert not runner.measure_done(noisy, 3.0, 3.0 + 1.04, case)           # SE 1.6 deg > 0.5
-    assert runner.measure_done(noisy, 3.0, 3.0 + 2.0, case)                # measure_max_time 2.0 s
 
 
 def test_overlap_between_clumps_and_with_the_wall():

@@ -1,10 +1,16 @@
-"""analysis.model.run_stats: a run's flags, status and angle statistics from hand-made samples (no YADE)."""
+"""analysis.model.run_stats: the phase rules (what the YADE drum and the LIGGGHTS driver both call after each
+sample), a run's flags, status and angle statistics, from hand-made samples and the paper preset (no YADE)."""
 import math
 
 import numpy as np
 import pytest
 
 from analysis.model import run_stats
+from analysis.paths import STUDIES
+from analysis.study.definition import load_study
+from analysis.study.presets import preset_settings
+
+PAPER = preset_settings(load_study(STUDIES / "acerola_ccd"), "paper")   # 0.04 s samples, 0.4 s windows
 
 
 def rows(angles, wall=1.0, phase="measure", com=None):
@@ -45,3 +51,37 @@ def test_no_measuring_phase_gives_no_angle_and_no_new_flag():
     angle, com = run_stats.angle_statistics(r)
     assert angle["mean_deg"] is None and angle["se_deg"] is None and com["mean_deg"] is None
     assert math.isnan(run_stats.wall_rotation_ratio(r)) and run_stats.run_flags(r, ["x"], 0.5) == ["x"]
+
+
+def test_settled_below_the_kinetic_energy_of_627_clumps_at_1_cm_per_s():
+    """1/2 m (0.01 m/s)^2 per clump (paper preset: settle_speed 0.01 m/s, settle 0.1-1.0 s)."""
+    mass = 1.0e-4
+    limit = run_stats.settle_energy_limit(mass, 627, PAPER)
+    assert limit == pytest.approx(0.5 * mass * 0.01 ** 2 * 627)
+    assert run_stats.settle_verdict(0.6, 0.99 * limit, limit, PAPER) == "settled"
+    assert run_stats.settle_verdict(0.6, 1.01 * limit, limit, PAPER) is None
+    assert run_stats.settle_verdict(0.05, 0.0, limit, PAPER) is None                  # before settle_min_time
+    assert run_stats.settle_verdict(1.0, 10 * limit, limit, PAPER) == "unsettled"     # settle_max_time
+
+
+def test_steady_after_two_agreeing_windows_of_0_4_s():
+    rng = np.random.default_rng(0)
+    flat = list(50 + 0.1 * rng.standard_normal(40))
+    # two 10-sample windows (0.4 s at 0.04 s) are needed: 19 samples are not enough, 20 are
+    assert run_stats.steady_verdict(flat[:19], 0.76, PAPER) is None
+    assert run_stats.steady_verdict(flat[:20], 0.80, PAPER) == "steady"
+    assert run_stats.steady_verdict(flat[:20], 0.40, PAPER) is None                   # before spinup_min_time 0.5
+    # a bed still rising by 0.5 deg per sample is not steady, and is given up at spinup_max_time 2.5 s
+    rising = [30 + 0.5 * k for k in range(62)]
+    assert run_stats.steady_verdict(rising[:40], 1.60, PAPER) is None
+    assert run_stats.steady_verdict(rising, 2.5, PAPER) == "not steady"
+    assert run_stats.steady_verdict(rising, 2.5 - 1e-12, PAPER) == "not steady"       # sample times carry rounding
+
+
+def test_measure_stops_at_half_a_degree_after_one_second_or_at_two():
+    quiet = [50.0 + 0.2 * (-1) ** k for k in range(25)]
+    assert not run_stats.measure_done(quiet[:24], 0.96, PAPER)      # measure_min_time 1.0 s
+    assert run_stats.measure_done(quiet, 1.0, PAPER)
+    noisy = [50.0 + 8.0 * (-1) ** k for k in range(26)]
+    assert not run_stats.measure_done(noisy, 1.04, PAPER)           # SE 1.6 deg > 0.5
+    assert run_stats.measure_done(noisy, 2.0, PAPER)                # measure_max_time 2.0 s

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 import os
+import re
+from datetime import datetime
 
 import numpy as np
 import pandas as pd
@@ -58,6 +60,60 @@ def liggghts_summary(study: Study, run: int, cohesion: str, lever: str = "rstar"
     if s is not None:
         return s, "done"
     return None, "running" if os.path.isdir(folder + ".partial") else "pending"
+
+
+def points_with_results(study: Study) -> tuple[int, ...]:
+    """DEFAULT_POINTS, then any other design point with a finished LIGGGHTS folder (``runNN``), in run order."""
+    root = os.path.join(str(study.directory), "crosscheck", "liggghts_cdt")
+    found = {int(m.group(1)) for name in (os.listdir(root) if os.path.isdir(root) else [])
+             if (m := re.fullmatch(r"run(\d+)", name)) and run_files.read_summary(os.path.join(root, name))}
+    return tuple(DEFAULT_POINTS) + tuple(sorted(found - set(DEFAULT_POINTS)))
+
+
+def _interval(summary: dict) -> tuple[float, float] | None:
+    """(start, end) [POSIX s] of a finished run: its summary's date (written at the end) less its wall time."""
+    try:
+        end = datetime.strptime(summary["date"], "%Y-%m-%dT%H:%M:%S%z").timestamp()
+        return end - float(summary["wall_time_s"]), end
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+SIDE_BY_SIDE_OVERLAP = 0.95     # share of the LIGGGHTS point's wall time that the YADE run must cover
+
+
+def side_by_side(yade: dict, liggghts: dict) -> dict | None:
+    """Wall-time comparison of a YADE run and the LIGGGHTS point of the same design point that ran at the same
+    time on the same machine (one core each; the YADE run covers >= 95 % of the LIGGGHTS point's wall time), or
+    None. Seconds are wall seconds; "simulated" = the run's simulated time at its end (its own phase rules)."""
+    a, b = _interval(yade), _interval(liggghts)
+    if a is None or b is None or yade.get("run") != liggghts.get("run") or b[1] <= b[0]:
+        return None
+    overlap = max(0.0, min(a[1], b[1]) - max(a[0], b[0])) / (b[1] - b[0])
+    if overlap < SIDE_BY_SIDE_OVERLAP:
+        return None
+    ys, ls = float(yade["phases"]["end_s"]), float(liggghts["phases"]["end_s"])
+    yw, lw = float(yade["wall_time_s"]), float(liggghts["wall_time_s"])
+    return {"run": int(yade["run"]), "yade_preset": yade.get("preset"), "overlap": overlap,
+            "yade_wall_s": yw, "liggghts_wall_s": lw, "yade_simulated_s": ys, "liggghts_simulated_s": ls,
+            "yade_steps": int(yade["steps"]), "liggghts_steps": int(liggghts["steps"]),
+            "ratio_per_run": yw / lw, "ratio_per_simulated_s": (yw / ys) / (lw / ls),
+            "ratio_per_step": (yw / int(yade["steps"])) / (lw / int(liggghts["steps"])),
+            "liggghts_nice": liggghts.get("nice"), "yade_date": yade.get("date"), "liggghts_date": liggghts.get("date")}
+
+
+def side_by_side_pairs(study: Study, points) -> list[dict]:
+    """side_by_side() for every point whose LIGGGHTS run (matched cohesion, its own lever) ran beside the
+    YADE run of one of the YADE_PRESETS."""
+    out = []
+    for run in points:
+        lig, _ = liggghts_summary(study, run, "matched")
+        for preset, _ in YADE_PRESETS:
+            y = run_files.read_summary(os.path.join(str(study.directory), "runs", preset, f"run{run:02d}"))
+            pair = side_by_side(y, lig) if y is not None and lig is not None else None
+            if pair:
+                out.append(pair)
+    return out
 
 
 def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
@@ -139,6 +195,25 @@ def code_columns(df: pd.DataFrame) -> list[tuple[str, str]]:
     return cols
 
 
+def side_by_side_lines(pairs: list[dict]) -> list[str]:
+    """The markdown section of side_by_side_pairs() (empty without a pair)."""
+    if not pairs:
+        return []
+    out = ["", "## Cost side by side: a YADE run and the LIGGGHTS point of the same design point at the same time",
+           "", "One core each, on this 2-core machine, the LIGGGHTS point inside the YADE run's wall-clock interval "
+           "(share covered in the last column); each run ends by its own phase rules, so the whole-run ratio "
+           "mixes code speed and run length, the per-simulated-second ratio does not.", "",
+           "| point | YADE preset | YADE wall s (simulated s, steps) | LIGGGHTS wall s (simulated s, steps) | "
+           "ratio per run | per simulated s | per step | LIGGGHTS nice | covered |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for p in pairs:
+        out.append(f"| {p['run']} | {p['yade_preset']} | {p['yade_wall_s']:.0f} ({p['yade_simulated_s']:.2f}, "
+                   f"{p['yade_steps']}) | {p['liggghts_wall_s']:.0f} ({p['liggghts_simulated_s']:.2f}, "
+                   f"{p['liggghts_steps']}) | {p['ratio_per_run']:.2f} | {p['ratio_per_simulated_s']:.2f} | "
+                   f"{p['ratio_per_step']:.2f} | {p['liggghts_nice']} | {100 * p['overlap']:.0f} % |")
+    return out
+
+
 def markdown(df: pd.DataFrame, study: Study) -> str:
     cols = code_columns(df)
     head = ("| run | point | G MPa | e | mu_s | mu_r | gamma | " + " | ".join(lab for _, lab in cols) + " |")
@@ -208,7 +283,7 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         cen = {k: float(np.mean([t.loc[27, k], t.loc[28, k]])) for k in keys}
         out.append("| centre, mean of runs 27 and 28 (angle) | " + " | ".join(
             "-" if not math.isfinite(cen[k]) else f"{cen[k]:.2f}" for k in keys) + " |")
-    out += ["", "## LIGGGHTS points: bed and cost (one process, nice 19, beside the CCD's two YADE jobs)", "",
+    out += ["", "## LIGGGHTS points: bed and cost (one process each, beside the CCD's YADE jobs; nice 19 unless the side-by-side section below says otherwise)", "",
             "| point | variant | COM angle (sd) | wall layer / drum | simulated s | wall s | CPU s | CPU s per simulated s (turning) | finished |",
             "|---|---|---:|---:|---:|---:|---:|---:|---|"]
     for key, _, _, lab in LIGGGHTS_CODES:
@@ -223,6 +298,7 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
             out.append(f"| {int(r['run'])} | {lab} | {n('com', '.2f')} ({n('com_sd', '.2f')}) | "
                        f"{n('wall_ratio', '.2f')} | {n('end_s', '.2f')} | {n('wall_s', '.0f')} | "
                        f"{n('cpu_s', '.0f')} | {n('cpu_s_per_sim_s', '.1f')} | {r[f'{key}_date']}{failed} |")
+    out += side_by_side_lines(side_by_side_pairs(study, [int(r) for r in df["run"]]))
     return "\n".join(out) + "\n"
 
 
@@ -267,10 +343,12 @@ def figure(df: pd.DataFrame, path: str) -> str:
     return path
 
 
-def write_table(study: Study, points=DEFAULT_POINTS, out_dir: str | None = None) -> dict:
+def write_table(study: Study, points=None, out_dir: str | None = None) -> dict:
+    """crosscheck.{csv,md,png} in ``out_dir`` (default <study>/report/crosscheck) at ``points`` (default
+    points_with_results: DEFAULT_POINTS and any other point LIGGGHTS has finished)."""
     out_dir = out_dir or os.path.join(str(study.directory), "report", "crosscheck")
     os.makedirs(out_dir, exist_ok=True)
-    df = build_table(study, points)
+    df = build_table(study, points_with_results(study) if points is None else points)
     paths = {"csv": os.path.join(out_dir, "crosscheck.csv"), "md": os.path.join(out_dir, "crosscheck.md"),
              "png": os.path.join(out_dir, "crosscheck.png")}
     df.to_csv(paths["csv"], index=False, float_format="%.4f")

@@ -19,6 +19,7 @@ import statsmodels.api as sm
 
 from analysis.results import runs_table as results
 from analysis.results.surface_fit import ALPHA, fit_surface
+from analysis.stats.paper import eq13_terms
 from analysis.stats.response_surface import fit_quadratic, read_runs_csv
 from analysis.errors import InputError
 from analysis.study.definition import load_study
@@ -200,9 +201,10 @@ def transfer_vs_experiment(study_dir: str | Path, before: str, after: str, targe
 
 def surfaces(study_dir: str | Path, before: str, after: str) -> dict:
     """The response surface of each preset's collected runs (results.surface_fit: the paper's procedure) and
-    the refit of the paper's Table 2 (EDEM), term by term: {"terms": [{term, before, after, edem} coefficients
-    (deg per coded unit; absent = eliminated, None = that surface not fitted)], "fits": {name: {n, r2, r2_pred,
-    rmse} or {why}}}. EDEM's refit leaves out the study's [paper] removed_runs, as the paper did."""
+    the refit of the paper's Table 2 (EDEM), term by term, beside the paper's printed Eq. 13: {"terms": [{term,
+    before, after, edem, eq13} coefficients (deg per coded unit; absent = eliminated, None = that surface not
+    fitted)], "fits": {name: {n, r2, r2_pred, rmse} or {why}}}. EDEM's refit leaves out the study's [paper]
+    removed_runs, as the paper did."""
     study = load_study(study_dir)
     removed = tuple(study.paper["removed_runs"])
     fits = {}
@@ -211,12 +213,15 @@ def surfaces(study_dir: str | Path, before: str, after: str) -> dict:
         fits[name] = sf.fit if sf.fit is not None else sf.why
     fits["edem"] = fit_quadratic(read_runs_csv(str(study.table_path()), "phi"), study.factor_keys, "phi",
                                  alpha=ALPHA, exclude=removed)
+    printed = eq13_terms()
     terms: list[str] = ["Intercept"]
     for f in fits.values():
         if not isinstance(f, str):
             terms += [t for t in f.term_names if t not in terms]
+    terms += [t for t in printed if t not in terms]
     rows = [{"term": t, **{k: (None if isinstance(f, str) else float(f.terms.get(t, 0.0)))
-                           for k, f in zip(("before", "after", "edem"), fits.values())}} for t in terms]
+                           for k, f in zip(("before", "after", "edem"), fits.values())},
+             "eq13": float(printed.get(t, 0.0))} for t in terms]
     summary = {name: ({"why": f} if isinstance(f, str) else
                       {"n": int(f.n), "r2": float(f.r2), "r2_pred": float(f.r2_pred), "rmse": float(f.rmse)})
                for name, f in fits.items()}
@@ -229,12 +234,15 @@ def surfaces_markdown(sfc: dict) -> list[str]:
     fits = sfc["fits"]
     lines = ["", "## Response surfaces term by term", "",
              "Backward elimination at p > 0.1 (the paper's procedure) on each preset's runs and on the paper's Table 2 "
-             "(EDEM, its removed run left out); coefficients in deg per coded unit, 0 = eliminated.", ""]
+             "(EDEM, its removed run left out), beside the paper's printed Eq. 13 (interactions as regression "
+             "coefficients, twice the printed matrix entry); coefficients in deg per coded unit, 0 = eliminated.", ""]
     why = [f"`{k}`: {v['why']}" for k, v in fits.items() if "why" in v]
     if why:
         return lines + ["Not fitted: " + "; ".join(why), ""]
-    lines += [f"| term | YADE `{b}` | YADE `{a}` | EDEM (Table 2 refit) |", "|---|---:|---:|---:|"]
-    lines += [f"| {r['term']} | {r['before']:+.2f} | {r['after']:+.2f} | {r['edem']:+.2f} |" for r in sfc["terms"]]
+    lines += [f"| term | YADE `{b}` | YADE `{a}` | EDEM (Table 2 refit) | EDEM (printed Eq. 13) |",
+              "|---|---:|---:|---:|---:|"]
+    lines += [f"| {r['term']} | {r['before']:+.2f} | {r['after']:+.2f} | {r['edem']:+.2f} | {r['eq13']:+.2f} |"
+              for r in sfc["terms"]]
     lines += ["", "| fit | runs | R2 | predicted R2 | RMSE [deg] |", "|---|---:|---:|---:|---:|"]
     lines += [f"| {k} | {v['n']} | {v['r2']:.3f} | {v['r2_pred']:.3f} | {v['rmse']:.2f} |" for k, v in fits.items()]
     return lines

@@ -52,6 +52,12 @@ def matrix_entries(b0: float, b: np.ndarray, B: np.ndarray, factors: Sequence[st
     return out
 
 
+def eq13_terms() -> dict[str, float]:
+    """The printed Eq. 13 as regression coefficients [deg per coded unit] under the fits' term names (Intercept,
+    xi, xi^2, xi:xj = 2 B_ij), its zero entries left out."""
+    return {t: (2.0 * v if ":" in t else v) for t, v in matrix_entries(EQ13_B0, EQ13_B, EQ13_BB).items() if v != 0.0}
+
+
 def orthogonal_terms(df: pd.DataFrame, factors: Sequence[str] = FACTORS, tol: float = 1e-6) -> list[str]:
     """Terms of the full quadratic whose column is orthogonal to every other column on ``df``'s runs.
 

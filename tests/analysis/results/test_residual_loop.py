@@ -190,5 +190,9 @@ def test_surfaces_term_by_term_against_the_table2_refit(tmp_path):
         shift = {"Intercept": 2.0, "x4": 1.5}.get(t, 0.0)
         assert r["after"] == pytest.approx(r["before"] + shift, abs=1e-3), t     # 1.5 x the printed 1.61
     assert sfc["fits"]["before"]["n"] == sfc["fits"]["edem"]["n"] == 27
+    # the printed Eq. 13 beside them (paper sec. 4): b0 54.731, x2 -1.066, x4 4.021, x3^2 -8.502, and the
+    # matrix's x1:x2 entry 0.578 as the regression coefficient 1.156; a term Eq. 13 does not print is 0
+    assert rows["Intercept"]["eq13"] == 54.731 and rows["x4"]["eq13"] == 4.021 and rows["x3^2"]["eq13"] == -8.502
+    assert rows["x1:x2"]["eq13"] == pytest.approx(1.156) and rows["x3"]["eq13"] == 0.0
     md = "\n".join(mr.surfaces_markdown(sfc))
     assert f"| Intercept | {rows['Intercept']['before']:+.2f} | {rows['Intercept']['before'] + 2:+.2f} |" in md

@@ -39,9 +39,18 @@ def short_flags(status: str, reason: str) -> str:
     return ",".join(dict.fromkeys(out))
 
 
+AXIAL_NAMES = {"x1": "G", "x2": "e", "x3": "mu_s", "x4": "mu_r", "x5": "gamma"}
+
+
 def role(run: int, coded: dict) -> str:
+    """What the design point is: its ROLES name, '<factor> axial low|high' (one factor off the centre, beyond
+    +-1), or 'factorial' with the notes that matter here."""
     if run in ROLES:
         return ROLES[run]
+    off = {k: v for k, v in coded.items() if abs(v) > 1e-9}
+    if len(off) == 1 and abs(next(iter(off.values()))) > 1:
+        (k, v), = off.items()
+        return f"{AXIAL_NAMES.get(k, k)} axial {'high' if v > 0 else 'low'}"
     parts = []
     if coded["x3"] == -1:
         parts.append("mu_s 0.2 (*)")

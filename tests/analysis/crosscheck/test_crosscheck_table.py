@@ -82,3 +82,10 @@ def test_the_table_takes_every_finished_liggghts_point():
     study = load_study(ROOT / "studies" / "acerola_ccd")
     pts = table.points_with_results(study)
     assert pts[:len(table.DEFAULT_POINTS)] == table.DEFAULT_POINTS and len(set(pts)) == len(pts)
+
+
+def test_roles_name_axial_points_by_their_factor():
+    assert table.role(26, {"x1": 0, "x2": 0, "x3": 0, "x4": 0, "x5": 1.607}) == "gamma axial high"
+    assert table.role(17, {"x1": -1.607, "x2": 0, "x3": 0, "x4": 0, "x5": 0}) == "G axial low"
+    assert table.role(24, {"x1": 0, "x2": 0, "x3": 0, "x4": 1.607, "x5": 0}) == "mu_r axial high"
+    assert table.role(2, {"x1": -1, "x2": -1, "x3": -1, "x4": 1, "x5": -1}) == "factorial: mu_s 0.2 (*), high mu_r"

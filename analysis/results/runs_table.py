@@ -16,6 +16,7 @@ threads, n_particles, plus provenance columns (yade_version, date, host, machine
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -109,12 +110,22 @@ def flow_columns(folder: str, summary: dict) -> dict:
         return out
     pr = summary.get("preset_settings") or {}
     try:
-        fa = analyse_flow(read_frames(folder), 0.5 * float(pr["drum_diameter"]), drum_length=float(pr["drum_length"]))
-    except (InputError, KeyError, ValueError):
+        depth, velocity = _flow_from_frames(os.path.abspath(folder), str(summary.get("sha256")),
+                                            0.5 * float(pr["drum_diameter"]), float(pr["drum_length"]))
+    except (InputError, KeyError, ValueError, TypeError):
         return out
-    out["flow_layer_depth_dp"] = _num(fa.layer.depth_dp)
-    out["surface_velocity"] = _num(fa.surface_velocity_m_s)
+    out["flow_layer_depth_dp"] = _num(depth)
+    out["surface_velocity"] = _num(velocity)
     return out
+
+
+@functools.lru_cache(maxsize=512)
+def _flow_from_frames(folder: str, summary_sha: str, drum_radius: float, drum_length: float) -> tuple:
+    """(flowing-layer depth [d_p], surface velocity [m/s]) from a run's frames, computed once per process for
+    a given run folder and summary checksum (0.5 s a run; the report, the loop and the cross-check table
+    collect the same runs several times)."""
+    fa = analyse_flow(read_frames(folder), drum_radius, drum_length=drum_length)
+    return fa.layer.depth_dp, fa.surface_velocity_m_s
 
 
 def _empty_row(reason: str) -> dict:

@@ -75,11 +75,11 @@ ccd-dry:
 ccd-status:
 	$(PYTHON) -m analysis ccd $(CCD_ARGS) --status
 
-# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1] [MEASURE=s]: simulate the calibrated set(s) of the preset's surface again
+# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1] [MEASURE=s] [REFINE=k]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1
 REPLICATES ?= 1
 CONFIRM_ARGS = --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) \
-	$(if $(MEASURE),--measure-time $(MEASURE)) \
+	$(if $(MEASURE),--measure-time $(MEASURE)) $(if $(REFINE),--refine $(REFINE)) \
 	--threads $(THREADS) --scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) \
 	$(if $(ACCOUNT),--account $(ACCOUNT)) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
 .PHONY: confirm

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from analysis.runs.confirm import run_confirmations
+from analysis.runs.confirm import refine_plan, run_confirmations
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,11 +27,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--poll", type=float, default=30.0, help="seconds between progress lines")
     p.add_argument("--collect-only", action="store_true", help="compute nothing: list the sets' runs and write "
                    "the report (what the SLURM collect job runs)")
+    p.add_argument("--refine", type=int, default=None, metavar="K", help="run nothing: add to the plan a set "
+                   "refined from set K's finished runs (one step along the surface's gradient by their offset from "
+                   "the target), to be run with --sets <its number>")
     p.add_argument("--surface", default="preset", help="surface to calibrate on: 'preset' (its own runs, folders "
                    "confirmKK) or 'table2' (refit of the paper's EDEM Table 2, folders transferKK)")
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.refine is not None:
+        refine_plan(args.study, args.preset, args.refine, source=args.surface)
+        return 0
     return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
                              new=args.new, report=not args.no_report, source=args.surface,
                              replicates=args.replicates, scheduler=args.scheduler, partition=args.partition,

@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from analysis.errors import InputError
@@ -31,7 +32,8 @@ from analysis.paths import LAUNCHER
 from analysis.report import document
 from analysis.runs import slurm
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
-from analysis.stats.calibration import calibrate
+from analysis.results import runs_table as results
+from analysis.stats.calibration import calibrate, refine
 from analysis.study import run_files
 from analysis.study.definition import check_range, load_study
 from analysis.study.jobtable import number_cell, PARAM_COLUMNS, quote_name
@@ -137,6 +139,54 @@ def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, sour
         path.parent.mkdir(parents=True, exist_ok=True)
         run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
     return plan
+
+
+def refine_plan(study_dir: str, preset: str, from_set: int, source: str = "preset", out=None) -> dict:
+    """Append to the plan one set refined from set ``from_set``'s finished replicates (analysis.stats.calibration.
+    refine: one step along the surface's gradient by the measured offset from the target), as the plan's next set
+    (confirmKK, run id base + KK; it inherits the plan's measuring window). Run it with ``make confirm
+    SETS=KK``. InputError: no plan, no such set, no finished run of it, or the surface changed since the plan."""
+    out = sys.stdout if out is None else out
+    prefix, base = check_source(source)
+    study = load_study(study_dir)
+    path = Path(study_dir) / "runs" / preset / f"{prefix}.json"
+    if not path.is_file():
+        raise InputError(f"confirm --refine: no plan {path} yet (run make confirm first)")
+    plan = json.loads(path.read_text(encoding="utf-8"))
+    if not 1 <= from_set <= len(plan["sets"]):
+        raise InputError(f"confirm --refine {from_set}: the plan has sets 1-{len(plan['sets'])}")
+    conf = results.confirmation_runs(study_dir, preset, prefix=prefix)
+    means = results.replicate_means(conf) if len(conf) else pd.DataFrame(columns=["set"])
+    m = means[means["set"] == from_set]
+    if not len(m):
+        raise InputError(f"confirm --refine {from_set}: set {from_set} has no finished run with an angle")
+    m = m.iloc[0]
+    c = document.build_context(study_dir, preset)
+    fit = c.comparison.refit if source == "table2" else c.surface.fit
+    if fit is None or list(fit.term_names) != list(plan["terms"]):
+        raise InputError(f"confirm --refine: the surface is not the plan's any more (terms {plan['terms']}); "
+                         "make a new plan with --new")
+    old = plan["sets"][from_set - 1]
+    x = [float(old[k]) for k in study.factor_keys]
+    r = refine(fit, x, float(m["phi_mean"]), float(plan["target_deg"]), float(plan["search_bound_coded"]),
+               study=study).iloc[0]
+    k = len(plan["sets"]) + 1
+    ses = [float(v) for v in (m["phi_se"], m["phi_se_runs"]) if np.isfinite(v)]     # judged by the larger
+    new = {"name": replicate_name(prefix, k, 1), "run": base + k,
+           **{col: float(r[col]) for col in study.factor_keys + [f.name for f in study.factors]},
+           "distance": float(r["distance"]), "pred": float(r["pred"]), "pi_low": float(r["pi_low"]),
+           "pi_high": float(r["pi_high"]), "refined_from": from_set, "measured_deg": float(m["phi_mean"]),
+           "measured_n": int(m["n"]), "measured_se_deg": max(ses) if ses else None,
+           "offset_deg": float(r["offset"]), "expected_deg": float(r["expected"])}
+    plan["sets"].append(new)
+    run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
+    print(f"[confirm] set {from_set} measured {new['measured_deg']:.2f} deg over {new['measured_n']} run(s), "
+          f"the surface {float(old['pred']):.2f}: offset {new['offset_deg']:+.2f} deg", file=out, flush=True)
+    print(f"[confirm] set {k} ({new['name']}, refined from set {from_set}): "
+          + ", ".join(f"{f.name} {new[f.name]:.4g}" for f in study.factors)
+          + f"; surface {new['pred']:.2f}, expected with the offset {new['expected_deg']:.2f} deg. "
+          f"Run it: make confirm PRESET={preset} SETS={k} [REPLICATES=n]", file=out, flush=True)
+    return new
 
 
 def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 1, threads: int = 1,

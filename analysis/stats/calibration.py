@@ -168,3 +168,25 @@ def summary_text(cal: Calibration, top: int = 5, names: dict[str, str] | None = 
         lines.append("check runs (observed vs surface):")
         lines.append(cal.checks.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return "\n".join(lines)
+
+
+def refine(fit: Fit, x: Sequence[float], measured_deg: float, target: float, bound: float,
+           level: float = 0.95, study=None) -> pd.DataFrame:
+    """One correction step from a confirmed set (coded ``x``) whose runs measured ``measured_deg`` [deg]: take
+    the surface's local slope as right and its level as off by (measured - surface at x), and step along the
+    gradient g to the point where the shifted surface reaches ``target``: x' = x - (measured - target) g / |g|^2,
+    clipped to |x_i| <= ``bound``. The one-row frame of ``calibrate``'s tables (coded, physical with ``study``,
+    distance, the surface's own pred and PI at x') plus ``expected`` = pred + measured - f(x) [deg] and
+    ``offset`` = measured - f(x). InputError where the surface is flat at x."""
+    f, grad = polynomial(fit)
+    x = np.asarray(x, float)
+    g = grad(x)
+    gg = float(g @ g)
+    if not np.isfinite(gg) or gg < 1e-12:
+        raise InputError("refine: the surface is flat at the set (no gradient to step along)")
+    x_new = np.clip(x - (float(measured_deg) - float(target)) * g / gg, -bound, bound)
+    out = _frame(fit, [x_new], level, study)
+    offset = float(measured_deg) - f(x)
+    out["offset"] = offset
+    out["expected"] = out["pred"] + offset
+    return out

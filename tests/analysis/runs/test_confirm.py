@@ -7,6 +7,7 @@ real drum runs a confirmation in tests/integration/test_ccd_smoke_e2e.py.
 """
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from analysis.runs import confirm
@@ -16,7 +17,7 @@ from analysis.study.jobtable import read_jobtable, write_jobtable
 from analysis.study.definition import load_study
 
 from tests.synthetic.fake_runs import PRESET
-from tests.synthetic.fake_runs import make_study, table2_study
+from tests.synthetic.fake_runs import make_study, table2_study, write_fake_run
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +97,36 @@ def test_a_longer_measuring_window_goes_into_the_table_and_the_plan(tmp_path):
         confirm.run_confirmations(str(d), PRESET, n_sets=1, measure_time=2.0, report=False)
     with pytest.raises(InputError, match="measure time -1"):
         confirm.run_confirmations(str(d), PRESET, n_sets=1, measure_time=-1.0, report=False)
+
+
+def test_refine_adds_the_next_set_from_the_measured_offset(tmp_path):
+    """Set 1 (on Table 2's refit, 52.6 deg) measured 54.6 and 54.8: --refine 1 adds set 2, one step along the
+    surface's gradient by the mean offset (54.7 - 52.6 = 2.1 deg), to where the linearised surface plus the
+    measured offset gives 52.6; it is run as confirm02 (run 902) with the plan's window. No plan, an unknown set or a set
+    without a finished run: one-line errors."""
+    d = table2_study(tmp_path)
+    with pytest.raises(InputError, match="no plan"):
+        confirm.refine_plan(str(d), PRESET, 1)
+    plan = confirm._load_or_make_plan(str(d), PRESET, 1, new=False, measure_time=5.0)
+    s1 = plan["sets"][0]
+    params = {k: s1[k] for k in ("shear_modulus", "restitution", "static_friction", "rolling_friction",
+                                 "interface_energy")}
+    write_fake_run(d, 901, 54.6, 0.0, folder="confirm01", params=params)
+    write_fake_run(d, 1901, 54.8, 0.0, folder="confirm01r02", params=params)
+    with pytest.raises(InputError, match="sets 1-1"):
+        confirm.refine_plan(str(d), PRESET, 2)
+    new = confirm.refine_plan(str(d), PRESET, 1)
+    assert new["name"] == "confirm02" and new["run"] == 902 and new["refined_from"] == 1
+    assert new["measured_deg"] == pytest.approx(54.7) and new["measured_n"] == 2
+    assert new["offset_deg"] == pytest.approx(54.7 - s1["pred"], abs=1e-6)
+    # a linear step on a curved surface (Table 2's x3^2 -4.65): the expected angle lands nearer the target than
+    # the measured one, not on it (here 52.32: the step's own error, 13 % of the 2.1 deg offset)
+    assert abs(new["expected_deg"] - 52.6) < 0.2 * abs(54.7 - 52.6)
+    assert new["pred"] < s1["pred"] and new["static_friction"] != s1["static_friction"]
+    saved = confirm._load_or_make_plan(str(d), PRESET, 2, new=False)
+    assert [s["name"] for s in saved["sets"]] == ["confirm01", "confirm02"] and saved["measure_time_s"] == 5.0
+    study = load_study(d)
+    rows = confirm.job_rows(study, pd.DataFrame(saved["sets"]), str(d), PRESET, 1, measure_time=5.0)
+    assert [r["description"] for r in rows] == ["confirm01", "confirm02"] and int(rows[1]["run"]) == 902
+    with pytest.raises(InputError, match="set 2 has no finished run"):
+        confirm.refine_plan(str(d), PRESET, 2)

@@ -5,9 +5,10 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.calibration import calibrate, polynomial, prediction_interval
+from analysis.stats.calibration import calibrate, polynomial, prediction_interval, refine
 from analysis.stats.design import ccd
 from analysis.stats.response_surface import fit_quadratic, fit_terms, read_runs_csv
+from analysis.errors import InputError
 from analysis.paths import ROOT
 
 F5 = ["x1", "x2", "x3", "x4", "x5"]
@@ -76,3 +77,24 @@ def test_paper_best_runs_on_refit_surface():
     assert ch.loc[16, "pred"] - 52.6 > 1.5 and ch.loc[25, "pred"] - 52.6 > 1.0
     # a target-angle set exists close to the centre (|x| < 0.5 coded)
     assert cal.nearest.distance.iloc[0] < 0.5
+
+
+def test_refine_steps_along_the_gradient_by_the_measured_offset():
+    """On a surface phi = 50 + 4 x1 + 3 x2 (fitted exactly to a 3^2 grid), a set at (0.5, 0.2) predicted 52.6
+    that measured 54.6 moves by -(54.6 - 52.6) g / |g|^2 = -2 (4, 3) / 25 = (-0.32, -0.24): the surface then
+    predicts 50.6 there, and with the measured offset (+2.0) the expected angle is the target. A set against
+    the box is clipped; a flat surface is an error."""
+    g = [(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]
+    df = pd.DataFrame({"run": range(1, 10), "x1": [a for a, _ in g], "x2": [b for _, b in g]})
+    df["phi"] = 50 + 4 * df.x1 + 3 * df.x2 + 0.01 * np.array([1, -1, 0, 1, 0, -1, 0, 1, -1])
+    fit = fit_terms(df, ["x1", "x2"], factors=["x1", "x2"])
+    r = refine(fit, [0.5, 0.2], 54.6, 52.6, bound=1.5).iloc[0]
+    f_x = 50 + 4 * 0.5 + 3 * 0.2
+    gx, gy = fit.terms["x1"], fit.terms["x2"]
+    step = (54.6 - 52.6) / (gx ** 2 + gy ** 2)
+    assert r["x1"] == pytest.approx(0.5 - step * gx, abs=1e-4) and r["x2"] == pytest.approx(0.2 - step * gy, abs=1e-4)
+    assert r["offset"] == pytest.approx(54.6 - f_x, abs=0.01) and r["expected"] == pytest.approx(52.6, abs=0.01)
+    assert refine(fit, [1.4, 0.0], 30.0, 52.6, bound=1.5).iloc[0]["x1"] == 1.5
+    flat = fit_terms(df.assign(phi=50.0 + 0.01 * np.arange(9) % 2), [], factors=["x1", "x2"])
+    with pytest.raises(InputError, match="flat"):
+        refine(flat, [0.0, 0.0], 54.0, 52.6, bound=1.5)

@@ -37,7 +37,7 @@ from analysis.stats.calibration import calibrate, refine
 from analysis.study import run_files
 from analysis.study.definition import check_range, load_study
 from analysis.study.jobtable import number_cell, PARAM_COLUMNS, quote_name
-from analysis.study.presets import preset_settings, with_measure_time
+from analysis.study.presets import check_measure_time, preset_settings
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -50,6 +50,21 @@ def check_source(source: str) -> tuple[str, int]:
     return SOURCES[source]
 
 
+def _surface(c: document.Context, preset: str, source: str):
+    """(fit, description) of the surface the sets are calibrated on; InputError if the preset has none yet."""
+    if source == "table2":
+        return c.comparison.refit, "refit of the paper's Table 2 (EDEM), run 21 excluded"
+    if c.surface.fit is None:
+        raise InputError(f"confirm: preset '{preset}' has no response surface yet ({c.surface.why.rstrip('.')})")
+    return c.surface.fit, f"fitted to the runs of preset '{preset}'"
+
+
+def _plan_set(study, prefix: str, base: int, k: int, row) -> dict:
+    """Set ``k``'s record in the plan: folder name, run id, coded and physical values, distance, pred and PI."""
+    cols = study.factor_keys + [f.name for f in study.factors] + ["distance", "pred", "pi_low", "pi_high"]
+    return {"name": replicate_name(prefix, k, 1), "run": base + k, **{col: float(row[col]) for col in cols}}
+
+
 def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 100,
                     source: str = "preset") -> tuple[pd.DataFrame, dict]:
     """The ``n_sets`` calibrated sets nearest the design centre (coded x.., physical, pred, PI) and the fit.
@@ -58,12 +73,7 @@ def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 10
     paper's Table 2 (EDEM), whatever the preset has run."""
     check_source(source)
     c = document.build_context(study_dir, preset)
-    if source == "table2":
-        fit, what = c.comparison.refit, "refit of the paper's Table 2 (EDEM), run 21 excluded"
-    else:
-        if c.surface.fit is None:
-            raise InputError(f"confirm: preset '{preset}' has no response surface yet ({c.surface.why.rstrip('.')})")
-        fit, what = c.surface.fit, f"fitted to the runs of preset '{preset}'"
+    fit, what = _surface(c, preset, source)
     cal = calibrate(fit, c.target, "alpha", n_starts, c.study.seed, check_runs=(), study=c.study)
     if not cal.reachable or not len(cal.nearest):
         raise InputError(f"confirm: no parameter set inside |x_i| <= {cal.bound:.3f} is predicted to give "
@@ -130,11 +140,9 @@ def _load_or_make_plan(study_dir: str, preset: str, n_sets: int, new: bool, sour
             return plan
         measure_time = planned
     sets, meta = calibrated_sets(study_dir, preset, n_sets, source=source)
-    cols = study.factor_keys + [f.name for f in study.factors] + ["distance", "pred", "pi_low", "pi_high"]
     plan = {**meta, "preset": preset, "made": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "measure_time_s": float(measure_time or 0.0),
-            "sets": [{"name": replicate_name(prefix, k, 1), "run": base + k, **{c: float(r[c]) for c in cols}}
-                     for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
+            "sets": [_plan_set(study, prefix, base, k, r) for k, (_, r) in enumerate(sets.iterrows(), start=1)]}
     if write:
         path.parent.mkdir(parents=True, exist_ok=True)
         run_files.write_text_atomic(str(path), json.dumps(plan, indent=1) + "\n")
@@ -161,9 +169,8 @@ def refine_plan(study_dir: str, preset: str, from_set: int, source: str = "prese
     if not len(m):
         raise InputError(f"confirm --refine {from_set}: set {from_set} has no finished run with an angle")
     m = m.iloc[0]
-    c = document.build_context(study_dir, preset)
-    fit = c.comparison.refit if source == "table2" else c.surface.fit
-    if fit is None or list(fit.term_names) != list(plan["terms"]):
+    fit, _ = _surface(document.build_context(study_dir, preset), preset, source)
+    if list(fit.term_names) != list(plan["terms"]):
         raise InputError(f"confirm --refine: the surface is not the plan's any more (terms {plan['terms']}); "
                          "make a new plan with --new")
     old = plan["sets"][from_set - 1]
@@ -172,10 +179,7 @@ def refine_plan(study_dir: str, preset: str, from_set: int, source: str = "prese
                study=study).iloc[0]
     k = len(plan["sets"]) + 1
     ses = [float(v) for v in (m["phi_se"], m["phi_se_runs"]) if np.isfinite(v)]     # judged by the larger
-    new = {"name": replicate_name(prefix, k, 1), "run": base + k,
-           **{col: float(r[col]) for col in study.factor_keys + [f.name for f in study.factors]},
-           "distance": float(r["distance"]), "pred": float(r["pred"]), "pi_low": float(r["pi_low"]),
-           "pi_high": float(r["pi_high"]), "refined_from": from_set, "measured_deg": float(m["phi_mean"]),
+    new = {**_plan_set(study, prefix, base, k, r), "refined_from": from_set, "measured_deg": float(m["phi_mean"]),
            "measured_n": int(m["n"]), "measured_se_deg": max(ses) if ses else None,
            "offset_deg": float(r["offset"]), "expected_deg": float(r["expected"])}
     plan["sets"].append(new)
@@ -210,7 +214,7 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     if scheduler != "slurm" and (dry_run or wait or partition or account):
         raise InputError("--dry-run, --wait, --partition, --account: only with --scheduler slurm")
     if measure_time is not None:
-        with_measure_time({}, measure_time)         # the one check of the value
+        check_measure_time(measure_time)
     prefix, _ = check_source(source)
     study = load_study(study_dir)
     preset_settings(study, preset)

@@ -127,13 +127,18 @@ def preset_settings(study: Study, name: str) -> dict:
     return s
 
 
+def check_measure_time(measure_time) -> None:
+    """InputError unless ``measure_time`` is a finite number of simulated seconds >= 0 (0: the preset's window)."""
+    if isinstance(measure_time, bool) or not isinstance(measure_time, (int, float)) \
+            or not math.isfinite(measure_time) or measure_time < 0:
+        raise InputError(f"measure time {measure_time!r}: must be a number of simulated seconds >= 0 (0: the preset's)")
+
+
 def with_measure_time(settings: dict, measure_time: float) -> dict:
     """``settings`` with a measuring phase of exactly ``measure_time`` simulated seconds (measure_min_time =
     measure_max_time), or unchanged for 0. Only the length of the measurement changes, not the physics: a
     confirmation measures longer to bring its standard error down. InputError if negative or not finite."""
-    if isinstance(measure_time, bool) or not isinstance(measure_time, (int, float)) \
-            or not math.isfinite(measure_time) or measure_time < 0:
-        raise InputError(f"measure time {measure_time!r}: must be a number of simulated seconds >= 0 (0: the preset's)")
+    check_measure_time(measure_time)
     if measure_time == 0:
         return settings
     return {**settings, "measure_min_time": float(measure_time), "measure_max_time": float(measure_time)}

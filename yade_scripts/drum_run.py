@@ -334,7 +334,7 @@ class DrumRun:
         self.state.steady = False
         while self.state.failure is None:
             self.run_chunk("spinup", t0 + pr["spinup_max_time"] + pr["measure_max_time"])
-            ang = [r["angle_deg"] for r in self.state.rows if r["phase"] == "spinup"]
+            ang = run_stats.phase_angles(self.state.rows, "spinup")
             verdict = run_stats.steady_verdict(ang, O.time - t0, pr)
             self.state.steady = verdict == "steady"
             if verdict == "not steady":
@@ -348,7 +348,7 @@ class DrumRun:
         t0 = self._enter("measure")
         while self.state.failure is None:
             self.run_chunk("measure", t0 + pr["measure_max_time"])
-            ang = [r["angle_deg"] for r in self.state.rows if r["phase"] == "measure"]
+            ang = run_stats.phase_angles(self.state.rows, "measure")
             if run_stats.measure_done(ang, O.time - t0, pr):
                 break
         self.state.t_end = O.time

@@ -366,16 +366,15 @@ class PointRun:
                 st.update(phase="spinup", phase_t0=t, t_spin=t, t_settled=t)
                 end = True
         elif phase == "spinup":
-            res = run_stats.steady_verdict([r["angle_deg"] for r in st["rows"] if r["phase"] == "spinup"],
-                                           t - st["phase_t0"], c.settings)
+            res = run_stats.steady_verdict(run_stats.phase_angles(st["rows"], "spinup"), t - st["phase_t0"],
+                                           c.settings)
             if res:
                 st["steady"] = res == "steady"
                 if not st["steady"]:
                     st["flags"].append(f"no steady state within {c.settings['spinup_max_time']} s of rotation")
                 st.update(phase="measure", phase_t0=t, t_steady=t)
         elif phase == "measure":
-            if run_stats.measure_done([r.get("angle_deg", np.nan) for r in st["rows"] if r["phase"] == "measure"],
-                                      t - st["phase_t0"], c.settings):
+            if run_stats.measure_done(run_stats.phase_angles(st["rows"], "measure"), t - st["phase_t0"], c.settings):
                 st["done"] = True
                 st["t_end"] = t
                 end = True

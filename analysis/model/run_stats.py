@@ -19,6 +19,11 @@ TIME_TOL_S = 1e-9         # a phase time within this of a preset limit counts as
 
 
 # --------------------------------------------------------------------------- when a phase ends
+def phase_angles(rows: list[dict], phase: str) -> list[float]:
+    """The signed free-surface angles [deg] of ``phase``'s samples so far, in order (NaN where unreadable)."""
+    return [r.get("angle_deg", np.nan) for r in rows if r["phase"] == phase]
+
+
 def settle_energy_limit(clump_mass: float, n_particles: int, settings: dict) -> float:
     """Translational kinetic energy [J] below which the bed counts as settled: 1/2 m settle_speed^2 per clump."""
     return 0.5 * clump_mass * settings["settle_speed"] ** 2 * n_particles

@@ -85,3 +85,10 @@ def test_measure_stops_at_half_a_degree_after_one_second_or_at_two():
     noisy = [50.0 + 8.0 * (-1) ** k for k in range(26)]
     assert not run_stats.measure_done(noisy, 1.04, PAPER)           # SE 1.6 deg > 0.5
     assert run_stats.measure_done(noisy, 2.0, PAPER)                # measure_max_time 2.0 s
+
+
+def test_phase_angles_are_that_phase_s_in_order_with_nan_kept():
+    r = rows([10.0, 20.0], phase="spinup") + rows([50.0, np.nan, 52.0]) + [{"phase": "measure"}]
+    assert run_stats.phase_angles(r, "spinup") == [10.0, 20.0]
+    got = run_stats.phase_angles(r, "measure")
+    assert got[0] == 50.0 and np.isnan(got[1]) and got[2] == 52.0 and np.isnan(got[3]) and len(got) == 4

@@ -25,6 +25,7 @@ help:
 	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
 	@echo "make confirm [SETS=1] [REPLICATES=1] [MEASURE=s] simulate the set(s) calibrated on the preset's own surface"
 	@echo "make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16]  sequential calibration to confirmed sets (YADE runs)"
+	@echo "make screen CANDIDATES='p1 p2@16,27' [POINTS=..] [NO_RUN=1]  candidate presets at the decisive points, ranked"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
@@ -103,6 +104,17 @@ CAL_PRESET = $(if $(filter command line environment,$(origin PRESET)),$(PRESET),
 calibrate: setup
 	$(PYTHON) -m analysis calibrate --study $(STUDY) --preset $(CAL_PRESET) --batch $(BATCH) --budget $(BUDGET) \
 	  --threads $(THREADS) --scheduler $(SCHEDULER)
+
+# make screen CANDIDATES="paper_eq7_wall05 paper_eq7_jkr@16,12,20,26,27" [JOBS=1] [POINTS=16,22] [NO_RUN=1]: the
+# loop's screen (issue 25): each candidate preset simulated at the decisive design runs ([screen] in study.toml
+# chooses them from the baseline's residual; NAME@runs gives a costly candidate its own), then ranked by the
+# consistent-run RMSE against EDEM it predicts, with SEs and core-hours: report/model_loop/screen/
+SCREEN_JOBS = $(if $(filter command line environment,$(origin JOBS)),$(JOBS),1)
+.PHONY: screen
+screen: setup
+	@test -n "$(CANDIDATES)" || { echo "make screen: give CANDIDATES='preset1 preset2@runs'" >&2; exit 2; }
+	$(PYTHON) -m analysis loop screen --study $(STUDY) $(foreach c,$(CANDIDATES),--candidate $(c)) \
+	  --jobs $(SCREEN_JOBS) --threads $(THREADS) $(if $(POINTS),--points $(POINTS)) $(if $(NO_RUN),--no-run)
 
 # make transfer [PRESET=...] [SETS=1]: simulate the set(s) calibrated on the paper's own Table 2 (EDEM's
 # calibration carried into YADE; needs no YADE CCD), into runs/<preset>/transferKK

@@ -19,7 +19,8 @@ from analysis.model import angle as angle_mod
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
 from analysis.model.clump_shape import mean_surface_lever
-from analysis.model.contact_params import rayleigh_time
+from analysis.model import jkr
+from analysis.model.contact_params import effective_modulus, rayleigh_time, young_from_shear
 from analysis.errors import InputError
 from analysis.model.flow_field import flow_summary
 from analysis.model.packing import place_particles
@@ -27,7 +28,7 @@ from analysis.study.presets import load_template, preset_settings, run_folder, v
 from analysis.model import run_stats
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
-from yade_scripts import checkpoint, contact_model, scene
+from yade_scripts import checkpoint, contact_model, jkr_cohesion, scene
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                "interface_energy", "poisson_ratio")
@@ -120,6 +121,27 @@ class DrumRun:
         return ("import yade_scripts.contact_model as _cm; "
                 f"_cm.apply_object_rolling_torques({mu_r!r}, O.dt, {int(pr['object_rolling_every'])})")
 
+    def _jkr_settings(self) -> tuple[float, bool]:
+        """(w [J/m^2], hysteresis) of the JKR engine: the preset's convention applied to the run's gamma."""
+        return (jkr.work_of_adhesion(float(self.params["interface_energy"]), self.preset["jkr_work"]),
+                bool(self.preset["jkr_hysteresis"]))
+
+    def _add_jkr_engine(self) -> None:
+        """cohesion_model 'jkr': the Mindlin law without its own adhesion and with neverErase, and the JKR
+        engine (yade_scripts.jkr_cohesion) right after the InteractionLoop, every step."""
+        w, hysteresis = self._jkr_settings()
+        p = self.params
+        e = young_from_shear(p["shear_modulus"], p["poisson_ratio"])
+        r = max(float(sph[3]) for sph in self.template["spheres"])    # the widest reach of a neck
+        jkr_cohesion.configure_scene(w, effective_modulus(e, p["poisson_ratio"], e, p["poisson_ratio"]),
+                                     r / 2, 2 * r, hysteresis)
+        jkr_cohesion.reset_engines()
+        at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
+        cmd = f"import yade_scripts.jkr_cohesion as _jc; _jc.jkr_step({w!r}, {hysteresis!r}, 'repulsive')"
+        O.engines = O.engines[:at] + [PyRunner(command=cmd, iterPeriod=1, label="jkr_cohesion")] + O.engines[at:]
+        print(f"drum: cohesion model 'jkr': w = {w:g} J/m^2 ({self.preset['jkr_work']}), "
+              f"hysteresis {hysteresis}", flush=True)
+
     def build(self) -> None:
         t_build = time.time()
         pr, p = self.preset, self.params
@@ -145,6 +167,8 @@ class DrumRun:
                 command=self._object_rolling_command(),
                 iterPeriod=int(pr["object_rolling_every"]), label="object_rolling")] + O.engines[at:]
             print("drum: rolling model 'object': Eq. 7 on each particle's own rotation, R_i per contact", flush=True)
+        if pr["cohesion_model"] == "jkr":
+            self._add_jkr_engine()
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)
         self.sample_steps = max(1, int(round(pr["sample_interval"] / O.dt)))
@@ -220,6 +244,7 @@ class DrumRun:
             run_files.append_timeseries(self.work, row)
         frames_mod.drop_frames_after(self.work, O.iter)
         contact_model.bind_particles()
+        jkr_cohesion.reset_engines()        # the JKR engine's contact states rebind from the loaded scene
         if self.preset["rolling_model"] == "object":   # held torques are not part of the saved scene
             exec(self._object_rolling_command(), {"O": O})
         print(f"drum: resumed from {info['scene']} (t = {O.time:.3f} s, phase {self.state.phase}, "
@@ -375,6 +400,15 @@ class DrumRun:
                               applied_over_demanded=t["applied_Nm"] / t["demanded_Nm"] if t.get("demanded_Nm") else None)
         return out
 
+    def _cohesion_summary(self) -> dict:
+        """Which cohesion law ran; for 'jkr' its settings and the engine's contact counts (summed over the
+        steps since the process started, or since it resumed)."""
+        if self.preset["cohesion_model"] != "jkr":
+            return {"model": "mindlin"}
+        w, hysteresis = self._jkr_settings()
+        return {"model": "jkr", "w": w, "convention": self.preset["jkr_work"], "hysteresis": hysteresis,
+                "engine_counts": jkr_cohesion.take_stats()}
+
     def finish(self, yade_batch: str) -> int:
         pr, st = self.preset, self.state
         meas = run_stats.measuring_rows(st.rows)
@@ -404,6 +438,7 @@ class DrumRun:
             "checkpoint_wall_s": self.state.checkpoint_cost_s,
             "wall_split": self._wall_split_summary(),
             "object_rolling": self._rolling_summary(),
+            "cohesion": self._cohesion_summary(),
         }
         if self.state.failure is None:
             if self.last_surface is not None:

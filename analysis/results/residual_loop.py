@@ -26,10 +26,11 @@ from analysis.study.definition import load_study
 from analysis.study import run_files
 
 
-def residual_frame(study_dir: str | Path, presets: Sequence[str]) -> pd.DataFrame:
+def residual_frame(study_dir: str | Path, presets: Sequence[str], flow: bool = True) -> pd.DataFrame:
     """One row per design run: run, x1..xk, edem_phi, edem_sd, edem_inconsistent (the paper's * runs: "complete
     particle slipping at wall and so much cohesion"), and per preset p: phi_p, sd_p, se_p, res_p, and
-    inconsistent_p (1 when the run finished but was flagged, e.g. bed slipping on the wall; NaN when missing)."""
+    inconsistent_p (1 when the run finished but was flagged, e.g. bed slipping on the wall; NaN when missing).
+    ``flow``: False leaves out the flow numbers (no run's frames are read)."""
     study = load_study(study_dir)
     t2 = pd.read_csv(study.directory / study.design["table2"], comment="#")
     keys = study.factor_keys
@@ -37,7 +38,7 @@ def residual_frame(study_dir: str | Path, presets: Sequence[str]) -> pd.DataFram
     df["edem_phi"], df["edem_sd"] = t2["phi"].astype(float), t2["phi_sd"].astype(float)
     df["edem_inconsistent"] = t2["inconsistent"].astype(int) if "inconsistent" in t2 else 0
     for p in presets:
-        r = results.collect(study_dir, p).set_index("run")
+        r = results.collect(study_dir, p, flow=flow).set_index("run")
         ok = r["status"].isin(["ok", "inconsistent"]) & np.isfinite(r["phi"])
         for col, src in (("phi", "phi"), ("sd", "phi_sd"), ("se", "phi_se")):
             df[f"{col}_{p}"] = df["run"].map(r.loc[ok, src]).astype(float)

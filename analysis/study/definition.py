@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "screen")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -117,6 +117,8 @@ class Study:
     paper: dict[str, Any] = field(default_factory=lambda: dict(PAPER_DEFAULTS))
     # [calibration]: the sequential calibration's free factors and its confirmation standard (CALIBRATION_DEFAULTS)
     calibration: dict[str, Any] = field(default_factory=dict)
+    # [screen]: the loop's screening of candidate model variants at decisive design points (SCREEN_DEFAULTS)
+    screen: dict[str, Any] = field(default_factory=dict)
 
     @property
     def directory(self) -> Path:
@@ -255,6 +257,47 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
     return out
 
 
+# [screen] key -> default (None: required when the section is used); python3 -m analysis loop screen, issue 25
+SCREEN_DEFAULTS: dict[str, Any] = {
+    "baseline": None,         # the preset the candidates are measured against (it must have the design's runs)
+    "worst": 2,               # points: the baseline's largest misses against the reference among consistent runs,
+    "pair_factor": None,      # ... both axial ends of this coded factor (optional),
+    "centre": True,           # ... the first centre point,
+    "slipping": 1,            # ... and this many beds the baseline flags (largest misses first)
+    "min_gain_deg": 1.0,      # a full design is recommended when the predicted consistent-run RMSE drops this much
+}
+
+
+def _screen_section(src: str, table: Any, factor_keys: list[str], presets: dict) -> dict[str, Any]:
+    """[screen]: validated, with defaults filled in; {} when the study has no such section."""
+    if table is None:
+        return {}
+    where = f"{src}: [screen]"
+    if not isinstance(table, dict):
+        raise InputError(f"{where} must be a table")
+    unknown = [k for k in table if k not in SCREEN_DEFAULTS]
+    if unknown:
+        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(SCREEN_DEFAULTS)})")
+    out = {k: table.get(k, v) for k, v in SCREEN_DEFAULTS.items()}
+    if not isinstance(out["baseline"], str) or out["baseline"] not in presets:
+        raise InputError(f"{where} baseline = {out['baseline']!r} must name a preset of the study "
+                         f"({', '.join(sorted(presets)) or 'none'})")
+    if out["pair_factor"] is not None and out["pair_factor"] not in factor_keys:
+        raise InputError(f"{where} pair_factor = {out['pair_factor']!r} must be a factor key "
+                         f"({', '.join(factor_keys)})")
+    for k in ("worst", "slipping"):
+        v = out[k]
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 10:
+            raise InputError(f"{where} {k} = {v!r} must be an integer in 0..10")
+    if not isinstance(out["centre"], bool):
+        raise InputError(f"{where} centre = {out['centre']!r} must be true or false")
+    v = out["min_gain_deg"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= float(v) < 90:
+        raise InputError(f"{where} min_gain_deg = {v!r} must be a number in [0, 90)")
+    out["min_gain_deg"] = float(v)
+    return out
+
+
 def load_study(path: str | Path) -> Study:
     """Read ``DIR/study.toml`` (or the toml file itself) and validate it; raises InputError."""
     p = Path(path)
@@ -339,8 +382,9 @@ def load_study(path: str | Path) -> Study:
     study = sec["study"]
     paper = _paper_section(src, data.get("paper", {}), [f.key for f in factors])
     calibration = _calibration_section(src, data.get("calibration"), [f.key for f in factors])
+    screen = _screen_section(src, data.get("screen"), [f.key for f in factors], presets)
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration)
+                 calibration=calibration, screen=screen)

@@ -32,6 +32,13 @@ DEFAULTS: dict[str, object] = {
                                          # reference engine); K = torques applied every step (needs
                                          # object_rolling_every = 1), demand from the contacts every K steps
                                          # (contact_model.ObjectRolling: the same physics at a tenth of the cost)
+    "cohesion_model": "mindlin",         # 'mindlin': YADE's Mindlin law with includeAdhesion (DMT-like, pull-off
+                                         # 4 pi gamma_yade R*); 'jkr': the law without adhesion + the JKR engine
+                                         # (yade_scripts.jkr_cohesion, the paper's Eqs. 8-12, friction on the
+                                         # repulsive part)
+    "jkr_work": "eq12",                  # 'jkr': w = gamma ('eq12', pull-off Eq. 12's 3/2 pi gamma R*) or 2 gamma ('eq8')
+    "jkr_hysteresis": True,              # 'jkr': contact made at touch, kept to delta_c (True); or the curve on
+                                         # approach too, no loop energy (False; needs geometry at a gap)
     "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
     "fill_max_failures": 3000,           # consecutive rejected tries that end a round
     "fill_settle_time": 0.08,            # s of settling between rounds
@@ -111,6 +118,12 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
+    if s["cohesion_model"] not in ("mindlin", "jkr"):
+        raise InputError(f"{src}: cohesion_model = {s['cohesion_model']!r} (allowed: 'mindlin', 'jkr')")
+    if s["jkr_work"] not in ("eq12", "eq8"):
+        raise InputError(f"{src}: jkr_work = {s['jkr_work']!r} (allowed: 'eq12', 'eq8')")
+    if not isinstance(s["jkr_hysteresis"], bool):
+        raise InputError(f"{src}: jkr_hysteresis = {s['jkr_hysteresis']!r} must be true or false")
     if s["restitution_convention"] not in ("exact", "paper", "yade"):
         raise InputError(f"{src}: restitution_convention = {s['restitution_convention']!r} (allowed: 'exact', 'paper', 'yade')")
     if s["wall_friction"] is not None:

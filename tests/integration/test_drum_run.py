@@ -39,6 +39,8 @@ OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'ro
 # the corrected model's engine (preset paper_eq7): torques every step, demand every 10 steps
 RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") + \
     "object_rolling_every = 1\nobject_rolling_demand_every = 10\n"
+# the JKR cohesion engine (yade_scripts/jkr_cohesion.py) in place of YADE's DMT-like adhesion
+JKR = TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]") + 'cohesion_model = "jkr"\n'
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 
@@ -50,7 +52,7 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + DAMAGED + WINDOW)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + DAMAGED + WINDOW)
     table = base / "jobs.table"
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
@@ -201,6 +203,26 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     assert abs(calls - s["steps"] / s["preset_settings"]["object_rolling_every"]) <= 2
     assert 0 < rec["applied_Nm"] <= rec["demanded_Nm"] and 0 <= rec["share_capped"] <= 1
     assert rec["applied_over_demanded"] == pytest.approx(rec["applied_Nm"] / rec["demanded_Nm"])
+
+
+def test_jkr_cohesion_model_runs_and_is_recorded(tiny_run):
+    """cohesion_model = 'jkr' runs a whole drum run with the JKR engine every step (single contacts against
+    JKR's closed forms: tests/physics/test_jkr_contact.py): the summary names the model, its work of adhesion
+    (Eq. 12's convention: w = gamma of the run), and the engine's counts show it carried the contacts; the
+    plain preset's summary says 'mindlin'."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    proc = _centre_run(study, "tinyjkr")
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    assert "cohesion model 'jkr'" in proc.stdout
+    s = run_files.read_summary(str(study / "runs" / "tinyjkr" / "run27"))
+    assert s is not None and s["failure"] is None and s["angle"]["mean_deg"] is not None
+    c = s["cohesion"]
+    assert c["model"] == "jkr" and c["w"] == s["params"]["interface_energy"] == 0.06 and c["hysteresis"] is True
+    n = c["engine_counts"]
+    assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
+    assert n["contacts"] > n["calls"] and n["bonded"] >= n["contacts"] and n["necks"] > 0
+    assert run_files.read_summary(str(folder))["cohesion"] == {"model": "mindlin"}
 
 
 def test_a_measure_time_column_sets_the_measuring_window(tiny_run):

@@ -77,6 +77,11 @@ def write(tmp_path, text):
     ('best_runs = [16, 20, 25]', 'best_runs = [16, 0]', "best_runs = [16, 0] must be a list of run ids"),
     ('dominant_factors = ["x3", "x4"]', 'dominant_factors = ["x3", "x9"]', "dominant_factors = ['x3', 'x9']"),
     ('removed_runs = [21]', 'removed_run = [21]', "[paper] unknown key 'removed_run'"),
+    ('baseline = "paper_eq7"', 'baseline = "paper_eq9"', "[screen] baseline = 'paper_eq9' must name a preset"),
+    ('pair_factor = "x4"', 'pair_factor = "x7"', "[screen] pair_factor = 'x7' must be a factor key"),
+    ('worst = 2 ', 'worst = -1 ', "[screen] worst = -1 must be an integer in 0..10"),
+    ('centre = true', 'centre = 1', "[screen] centre = 1 must be true or false"),
+    ('min_gain_deg = 1.0', 'min_gain = 1.0', "[screen] unknown key 'min_gain'"),
 ])
 def test_validation_errors(tmp_path, old, new, msg):
     assert old in TOML, old

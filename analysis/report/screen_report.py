@@ -1,0 +1,95 @@
+"""The loop screen's page and figure: pure rendering of analysis.results.screen's record (screen.json)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from analysis.report.markdown import md_table  # noqa: E402
+from analysis.study import run_files  # noqa: E402
+
+
+def _f(v: Any, fmt: str = "+.2f") -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def markdown(rec: dict, command: str) -> str:
+    """screen.md: the points and why, one table per candidate (each point), and the ranking."""
+    b = rec["baseline"]
+    lines = [f"# Loop screen: candidates against `{b}`", "",
+             f"Made {rec.get('made', '-')} by `{command}` from the run summaries. Residual = YADE phi - EDEM phi "
+             f"(Table 2) [deg]; change = candidate - `{b}` at the same design run and seed, +- the SE of the two "
+             f"runs' means combined; * = flagged (YADE: e.g. the bed slips on the wall; EDEM: the paper's * runs).",
+             ""]
+    if rec["points"]:
+        lines += ["Decisive points chosen from the baseline's residual:", ""]
+        lines += md_table(["run", "why"], [[str(p["run"]), p["why"]] for p in rec["points"]], align="rl") + [""]
+    rows = []
+    for c in rec["candidates"]:
+        if c["pending"]:
+            rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])), "pending: runs "
+                         + ", ".join(map(str, c["pending"])), "", "", "", ""])
+            continue
+        pr, pt = c["predicted"], c["points_rmse"]
+        rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])),
+                     f"{_f(c['level']['mean'])} +- {_f(c['level']['se'], '.2f')}",
+                     f"{_f(pt['before'], '.2f')} -> {_f(pt['after'], '.2f')} ({_f(pt['change'])} +- "
+                     f"{_f(pt['change_se'], '.2f')})",
+                     f"{_f(pr['rmse_now'], '.2f')} -> **{_f(pr['rmse'], '.2f')}** +- {_f(pr['rmse_se'], '.2f')}",
+                     _f(c["cost_core_h"], ".2f"), _f(c["cost_over_baseline"], ".2f")])
+    lines += ["## Ranking", "", "Level = mean change at the candidate's points. RMSE at the points = against EDEM, "
+              "on the points consistent in both codes and both variants. Predicted = the consistent-run RMSE of "
+              "the full design, with the measured change where the candidate ran and its level elsewhere (SE: "
+              "every measured angle redrawn within its SE).", ""]
+    lines += md_table(["candidate", "points", "level (deg)", "RMSE at the points", "predicted consistent-run RMSE",
+                       "cost (core-h)", "cost / baseline's"], rows) + [""]
+    rec_ = rec.get("recommendation")
+    if rec_:
+        verdict = ("**run the full design with it**" if rec_["full_design"] else
+                   f"**no full design**: the gain is below {rec_['min_gain_deg']:g} deg")
+        lines += [f"Best: `{rec_['preset']}`, predicted gain {rec_['gain_deg']:+.2f} deg on the consistent-run "
+                  f"RMSE: {verdict}.", ""]
+    if rec["pending"]:
+        lines += [f"Pending (not ranked): {', '.join('`' + p + '`' for p in rec['pending'])}.", ""]
+    for c in rec["candidates"]:
+        if c["pending"]:
+            continue
+        lines += [f"## `{c['preset']}` point by point", ""]
+        lines += md_table(
+            ["run", "EDEM", f"`{b}`", "candidate", "residual before", "residual after", "change", "core-h"],
+            [[str(q["run"]), f"{q['edem_deg']:.2f}" + ("*" if q["edem_flag"] else ""),
+              f"{q['baseline_deg']:.2f}" + ("*" if q["flag_before"] else ""),
+              f"{q['candidate_deg']:.2f}" + ("*" if q["flag_after"] else ""), _f(q["residual_before"]),
+              _f(q["residual_after"]), f"{_f(q['change'])} +- {q['change_se']:.2f}", _f(q["cost_core_h"], ".2f")]
+             for q in c["per_point"]]) + [""]
+    return "\n".join(lines)
+
+
+def figure(rec: dict, path: str | Path) -> str:
+    """Residual against EDEM at each point: the baseline, and each measured candidate with its SE."""
+    done = [c for c in rec["candidates"] if not c["pending"]]
+    runs = sorted({q["run"] for c in done for q in c["per_point"]})
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    if runs:
+        xs = {r: k for k, r in enumerate(runs)}
+        base = {q["run"]: q["residual_before"] for c in done for q in c["per_point"]}
+        ax.plot([xs[r] for r in runs], [base[r] for r in runs], "ks", label=f"{rec['baseline']} (baseline)")
+        for k, c in enumerate(done):
+            dx = 0.12 * (k + 1)
+            ax.errorbar([xs[q["run"]] + dx for q in c["per_point"]], [q["residual_after"] for q in c["per_point"]],
+                        yerr=[q["change_se"] for q in c["per_point"]], fmt="o", capsize=3, label=c["preset"])
+        ax.set_xticks(range(len(runs)), [f"run {r}" for r in runs])
+    ax.set_ylabel("YADE - EDEM angle (deg)")
+    ax.set_title("Loop screen: residual at the decisive points")
+    if runs:
+        ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    out = run_files.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return out

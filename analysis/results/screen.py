@@ -1,0 +1,201 @@
+"""The loop's screen (issue 25): candidate model variants (presets) measured at a few decisive design runs
+against the baseline preset, before any full design is spent on them. No YADE import.
+
+Residual = YADE phi - EDEM phi of the same design run (Table 2), as in analysis.results.residual_loop. A
+candidate's change at a point is its angle minus the baseline's at the same run (same seed), with the SE of
+the two runs' means combined. What the screen cannot measure it does not guess: the change at the runs it
+did not simulate is taken as the candidate's level (its mean change at its points), and the consistent-run
+RMSE the full design would give is predicted from that; the prediction's SE comes from redrawing every
+measured angle within its SE.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from analysis.errors import InputError
+from analysis.results.residual_loop import residual_frame
+
+DRAWS = 2000          # redraws of the measured angles for the SEs of the RMSE and its prediction
+SEED = 20261218
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A preset screened at ``points`` (design run ids)."""
+    preset: str
+    points: tuple[int, ...]
+
+
+def parse_candidate(spec: str, auto_points: Sequence[int]) -> Candidate:
+    """``NAME`` (the screen's points) or ``NAME@R1,R2,...`` (its own points, e.g. a costly candidate's)."""
+    name, _, runs = spec.partition("@")
+    name = name.strip()
+    if not name:
+        raise InputError(f"--candidate {spec!r}: give a preset name, optionally @runs (e.g. paper_eq7_jkr@16,12,27)")
+    if not runs:
+        return Candidate(name, tuple(auto_points))
+    try:
+        pts = tuple(int(r) for r in runs.split(","))
+    except ValueError:
+        raise InputError(f"--candidate {spec!r}: runs after @ must be integers separated by commas") from None
+    if len(set(pts)) != len(pts):
+        raise InputError(f"--candidate {spec!r}: a run is given twice")
+    return Candidate(name, pts)
+
+
+def _consistent(df: pd.DataFrame, preset: str) -> pd.Series:
+    return (df["edem_inconsistent"] == 0) & (df[f"inconsistent_{preset}"] == 0)
+
+
+def select_points(df: pd.DataFrame, baseline: str, keys: Sequence[str], rules: dict,
+                  removed: Sequence[int] = ()) -> list[dict]:
+    """The decisive runs from the baseline's residual, each with why: its ``worst`` largest |residual| among
+    the runs consistent in both codes, both axial ends of ``pair_factor``, the first centre point, and its
+    ``slipping`` flagged runs with the largest |residual| (not the paper's ``removed`` runs). In that order,
+    without repeats."""
+    res = f"res_{baseline}"
+    have = df[np.isfinite(df[res])]
+    out: list[dict] = []
+
+    def add(run: int, why: str) -> None:
+        if all(p["run"] != run for p in out):
+            out.append({"run": int(run), "why": why})
+
+    cons = have[_consistent(have, baseline)]
+    for r in cons.reindex(cons[res].abs().sort_values(ascending=False, kind="stable").index)["run"][:rules["worst"]]:
+        add(r, f"largest miss of {baseline}")
+    f = rules.get("pair_factor")
+    if f:
+        others = [k for k in keys if k != f]
+        axial = have[(have[others] == 0).all(axis=1) & (have[f] != 0)].sort_values(f)
+        if len(axial) >= 2:
+            add(axial["run"].iloc[0], f"{f} low end")
+            add(axial["run"].iloc[-1], f"{f} high end")
+    if rules.get("centre", True):
+        centre = have[(have[list(keys)] == 0).all(axis=1)]
+        if len(centre):
+            add(int(centre["run"].min()), "centre point")
+    flagged = have[(have[f"inconsistent_{baseline}"] == 1) & ~have["run"].isin(list(removed))]
+    for r in flagged.reindex(flagged[res].abs().sort_values(ascending=False, kind="stable").index)["run"][
+            :rules["slipping"]]:
+        add(r, f"bed {baseline} flags (slips)")
+    return out
+
+
+def _rmse(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x ** 2))) if len(x) else math.nan
+
+
+def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: dict[int, float],
+                      base_cost: dict[int, float], rng: np.random.Generator) -> dict:
+    """One candidate's row of the screen: per point (angles, residuals, change +- SE, flags), its level, the
+    RMSE against EDEM at its consistent points before/after, the consistent-run RMSE the full design is
+    predicted to give, and its cost [core-h]. ``pending``: the points it has no finished run at yet."""
+    p, b = cand.preset, baseline
+    rows = df.set_index("run")
+    pending = [r for r in cand.points if r not in rows.index or not math.isfinite(rows.at[r, f"phi_{p}"])]
+    missing_base = [r for r in cand.points if r not in rows.index or not math.isfinite(rows.at[r, f"phi_{b}"])]
+    if missing_base:
+        raise InputError(f"baseline '{b}' has no finished run {missing_base[0]}: run it first "
+                         f"(make ccd PRESET={b} RUNS={','.join(map(str, missing_base))})")
+    out = {"preset": p, "points": list(cand.points), "pending": pending}
+    if pending:
+        return out
+    pts = []
+    for r in cand.points:
+        x = rows.loc[r]
+        se = math.hypot(x[f"se_{p}"], x[f"se_{b}"])
+        pts.append({"run": int(r), "edem_deg": float(x["edem_phi"]), "baseline_deg": float(x[f"phi_{b}"]),
+                    "candidate_deg": float(x[f"phi_{p}"]), "residual_before": float(x[f"res_{b}"]),
+                    "residual_after": float(x[f"res_{p}"]), "change": float(x[f"phi_{p}"] - x[f"phi_{b}"]),
+                    "change_se": se, "flag_before": bool(x[f"inconsistent_{b}"] == 1),
+                    "flag_after": bool(x[f"inconsistent_{p}"] == 1), "edem_flag": bool(x["edem_inconsistent"] == 1),
+                    "cost_core_h": cost.get(int(r), math.nan)})
+    ch = np.array([q["change"] for q in pts])
+    ch_se = np.array([q["change_se"] for q in pts])
+    out["per_point"] = pts
+    out["level"] = {"mean": float(ch.mean()), "se": float(np.sqrt(np.sum(ch_se ** 2)) / len(ch))}
+    # at the points consistent in EDEM and in both variants: RMSE before/after, redrawn within the runs' SEs
+    ok = [i for i, q in enumerate(pts) if not (q["flag_before"] or q["flag_after"] or q["edem_flag"])]
+    before = np.array([pts[i]["residual_before"] for i in ok])
+    after = np.array([pts[i]["residual_after"] for i in ok])
+    se_b = np.array([rows.at[pts[i]["run"], f"se_{b}"] for i in ok])
+    se_a = np.array([rows.at[pts[i]["run"], f"se_{p}"] for i in ok])
+    draws_b = before + rng.standard_normal((DRAWS, len(ok))) * se_b
+    draws_a = after + rng.standard_normal((DRAWS, len(ok))) * se_a
+    d_rmse = np.sqrt(np.mean(draws_a ** 2, axis=1)) - np.sqrt(np.mean(draws_b ** 2, axis=1)) if ok else np.array([])
+    out["points_rmse"] = {"runs": [pts[i]["run"] for i in ok], "before": _rmse(before), "after": _rmse(after),
+                          "change": _rmse(after) - _rmse(before) if ok else math.nan,
+                          "change_se": float(d_rmse.std(ddof=1)) if len(ok) else math.nan}
+    out["predicted"] = predict_consistent_rmse(df, b, pts, rng)
+    out["cost_core_h"] = float(np.nansum([q["cost_core_h"] for q in pts]))
+    base = float(np.nansum([base_cost.get(q["run"], math.nan) for q in pts]))
+    out["cost_over_baseline"] = out["cost_core_h"] / base if base > 0 else math.nan
+    return out
+
+
+def predict_consistent_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], rng: np.random.Generator) -> dict:
+    """The baseline's RMSE against EDEM on its consistent runs (EDEM's and its own), and what it would be
+    with the candidate: the measured change where the candidate ran, its level (mean change at its points)
+    elsewhere. SE from redrawing every measured angle within its SE (the level with them)."""
+    d = df[_consistent(df, baseline) & np.isfinite(df[f"res_{baseline}"])]
+    res = d[f"res_{baseline}"].to_numpy(float)
+    runs = d["run"].to_numpy(int)
+    ch = np.array([q["change"] for q in pts])
+    ch_se = np.array([q["change_se"] for q in pts])
+    where = {q["run"]: k for k, q in enumerate(pts)}
+    draws = ch + rng.standard_normal((DRAWS, len(pts))) * ch_se          # (draws, points)
+    level = draws.mean(axis=1)
+    shift = np.repeat(level[:, None], len(runs), axis=1)
+    for j, r in enumerate(runs):
+        if int(r) in where:
+            shift[:, j] = draws[:, where[int(r)]]
+    pred = np.sqrt(np.mean((res + shift) ** 2, axis=1))
+    point = np.array([ch[where[int(r)]] if int(r) in where else ch.mean() for r in runs])
+    now = _rmse(res)
+    value = _rmse(res + point)
+    return {"runs": [int(r) for r in runs], "rmse_now": now, "rmse": value, "rmse_se": float(pred.std(ddof=1)),
+            "gain": now - value, "measured_runs": sorted(int(r) for r in runs if int(r) in where)}
+
+
+def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
+    """Core-hours of each finished design run of ``preset`` (wall time x threads, from its summary)."""
+    from analysis.results import runs_table
+    r = runs_table.collect(study_dir, preset, flow=False)
+    ok = np.isfinite(r["wall_time_s"])
+    return {int(run): float(w * (t if math.isfinite(t) else 1.0)) / 3600.0
+            for run, w, t in zip(r.loc[ok, "run"], r.loc[ok, "wall_time_s"], r.loc[ok, "threads"])}
+
+
+def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate], min_gain_deg: float,
+           points_why: Sequence[dict] = ()) -> dict:
+    """The screen's record: every candidate measured (or pending), ranked by the predicted consistent-run
+    RMSE (lowest first, ties by name), and the recommendation: a full design for the best candidate only if
+    it is predicted to take at least ``min_gain_deg`` off that RMSE."""
+    if not candidates:
+        raise InputError("screen: no candidate preset given")
+    names = [c.preset for c in candidates]
+    if baseline in names:
+        raise InputError(f"screen: the baseline '{baseline}' cannot also be a candidate")
+    if len(set(names)) != len(names):
+        raise InputError("screen: a candidate is given twice")
+    df = residual_frame(study_dir, [baseline, *names], flow=False)
+    rng = np.random.default_rng(SEED)
+    base_cost = run_costs(study_dir, baseline)
+    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng) for c in candidates]
+    ranked = sorted((r for r in rows if not r["pending"]), key=lambda r: (round(r["predicted"]["rmse"], 9), r["preset"]))
+    rec = None
+    if ranked:
+        best = ranked[0]
+        gain = best["predicted"]["gain"]
+        rec = {"preset": best["preset"], "gain_deg": gain, "min_gain_deg": min_gain_deg,
+               "full_design": bool(gain >= min_gain_deg)}
+    return {"baseline": baseline, "points": list(points_why), "candidates": rows,
+            "ranking": [r["preset"] for r in ranked], "pending": [r["preset"] for r in rows if r["pending"]],
+            "recommendation": rec}

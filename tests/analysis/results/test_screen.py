@@ -1,0 +1,143 @@
+"""The loop screen (analysis.results.screen, analysis.runs.screen) on fake runs with a known winner.
+
+The baseline misses EDEM by +3 deg on every run consistent in both codes, by +10 at run 16 and +9 at run 22;
+EDEM's * runs are flagged in it too and stand below EDEM (run 14 by 12 deg, the removed run 21 by 20).
+Candidate ``paper_eq7_wall05`` (the winner) removes the level and most of the two misses; ``paper_lever``
+changes nothing that matters (+0.2 everywhere). Expected numbers are worked out here by hand.
+"""
+import json
+import math
+
+import pandas as pd
+import pytest
+
+from analysis.cli.main import main
+from analysis.errors import InputError
+from analysis.results import screen as sc
+from analysis.runs import screen as runs_screen
+from tests.synthetic.fake_runs import T2, make_study, write_fake_run
+
+BASE, WIN, FLAT = "paper_eq7", "paper_eq7_wall05", "paper_lever"
+POINTS = [16, 22, 23, 24, 27, 14]      # misses 16, 22; x4 ends 23, 24; centre 27; the worst slipping bed 14
+SD = 0.9                               # fake runs: SE = SD / 3
+WIN_CHANGE = {16: -8.0, 22: -7.0, 23: -3.0, 24: -3.0, 27: -3.0, 14: +6.0}
+
+
+def baseline_residual(run: int, edem_flag: int) -> float:
+    if edem_flag:
+        return {14: -12.0, 21: -20.0}.get(run, -5.0)
+    return {16: 10.0, 22: 9.0}.get(run, 3.0)
+
+
+def write(study, preset, runs, change=lambda r: 0.0):
+    for r in T2.itertuples():
+        if r.run not in runs:
+            continue
+        phi = r.phi + baseline_residual(r.run, r.inconsistent) + change(r.run)
+        flagged = bool(r.inconsistent)
+        write_fake_run(study, r.run, phi, SD, "inconsistent" if flagged else "ok",
+                       ["bed slips on the wall"] if flagged else [], preset=preset)
+
+
+@pytest.fixture()
+def study(tmp_path):
+    d = make_study(tmp_path, template=True)
+    write(d, BASE, set(T2["run"]))
+    return d
+
+
+def test_points_come_from_the_baselines_residual(study):
+    df = sc.residual_frame(study, [BASE], flow=False)
+    rules = {"worst": 2, "pair_factor": "x4", "centre": True, "slipping": 1}
+    got = sc.select_points(df, BASE, [f"x{i}" for i in range(1, 6)], rules, removed=[21])
+    assert [p["run"] for p in got] == POINTS
+    # without the paper's removed run set aside, its -20 deg makes it the slipping bed chosen
+    got = sc.select_points(df, BASE, [f"x{i}" for i in range(1, 6)], rules)
+    assert got[-1]["run"] == 21
+
+
+def test_the_known_winner_ranks_first_with_the_worked_out_numbers(study):
+    write(study, WIN, POINTS, lambda r: WIN_CHANGE[r])
+    write(study, FLAT, POINTS, lambda r: 0.2)
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(POINTS)), sc.Candidate(FLAT, tuple(POINTS))], 1.0)
+    assert rec["ranking"] == [WIN, FLAT] and rec["pending"] == []
+    win, flat = rec["candidates"]
+    se = math.hypot(SD / 3, SD / 3)
+    assert [q["change"] for q in win["per_point"]] == pytest.approx([WIN_CHANGE[r] for r in POINTS])
+    assert all(q["change_se"] == pytest.approx(se) for q in win["per_point"])
+    assert win["level"]["mean"] == pytest.approx(-3.0) and win["level"]["se"] == pytest.approx(se / math.sqrt(6))
+    # at the consistent points (14 is flagged): before sqrt((100+81+3*9)/5), after sqrt((4+4)/5)
+    assert win["points_rmse"]["runs"] == [16, 22, 23, 24, 27]
+    assert win["points_rmse"]["before"] == pytest.approx(math.sqrt(208 / 5))
+    assert win["points_rmse"]["after"] == pytest.approx(math.sqrt(8 / 5))
+    # the full design's 20 consistent runs: 18 at +3, 16 at +10, 22 at +9; the winner leaves 16 and 22 at +2,
+    # its measured 23, 24, 27 at 0 and the 15 unmeasured at 3 + level (-3) = 0
+    p = win["predicted"]
+    assert len(p["runs"]) == 20
+    assert p["rmse_now"] == pytest.approx(math.sqrt((18 * 9 + 100 + 81) / 20))
+    assert p["rmse"] == pytest.approx(math.sqrt(8 / 20))
+    assert 0 < p["rmse_se"] < 0.5
+    assert flat["predicted"]["rmse"] == pytest.approx(math.sqrt((18 * 3.2 ** 2 + 10.2 ** 2 + 9.2 ** 2) / 20))
+    r = rec["recommendation"]
+    assert r["preset"] == WIN and r["full_design"] and r["gain_deg"] == pytest.approx(p["rmse_now"] - p["rmse"])
+    # cost: the fake summaries' wall times (60 + run s, one thread)
+    assert win["cost_core_h"] == pytest.approx(sum(60 + r for r in POINTS) / 3600)
+    assert win["cost_over_baseline"] == pytest.approx(1.0)
+
+
+def test_a_flat_candidate_alone_gets_no_full_design(study):
+    write(study, FLAT, POINTS, lambda r: 0.2)
+    rec = sc.screen(study, BASE, [sc.Candidate(FLAT, tuple(POINTS))], 1.0)
+    assert rec["recommendation"]["preset"] == FLAT and not rec["recommendation"]["full_design"]
+    assert rec["recommendation"]["gain_deg"] < 0
+
+
+def test_a_candidate_missing_a_point_is_pending_not_ranked(study):
+    write(study, WIN, POINTS[:-1], lambda r: WIN_CHANGE[r])
+    write(study, FLAT, POINTS, lambda r: 0.2)
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(POINTS)), sc.Candidate(FLAT, tuple(POINTS))], 1.0)
+    assert rec["pending"] == [WIN] and rec["ranking"] == [FLAT]
+    assert rec["candidates"][0]["pending"] == [14]
+
+
+def test_run_screen_simulates_only_the_candidates_points_and_writes_the_page(study, monkeypatch, capsys):
+    calls = []
+
+    def fake_ccd(study_dir, preset, jobs, threads, runs, report, out):
+        calls.append((preset, list(runs), report))
+        write(study, preset, runs, (lambda r: WIN_CHANGE.get(r, -3.0)) if preset == WIN else (lambda r: 0.2))
+        return 0
+
+    monkeypatch.setattr(runs_screen, "run_ccd", fake_ccd)
+    rc = runs_screen.run_screen(str(study), [WIN, f"{FLAT}@27,16"], jobs=1)
+    assert rc == 0
+    assert calls == [(WIN, POINTS, False), (FLAT, [27, 16], False)]
+    rec = json.loads((study / "report" / "model_loop" / "screen" / "screen.json").read_text())
+    assert rec["ranking"][0] == WIN and [p["run"] for p in rec["points"]] == POINTS
+    md = (study / "report" / "model_loop" / "screen" / "screen.md").read_text()
+    assert f"| `{WIN}` |" in md and "run the full design" in md
+    assert (study / "report" / "model_loop" / "screen" / "screen.png").stat().st_size > 1000
+
+
+def test_bad_requests_are_one_line_errors(study, capsys):
+    with pytest.raises(InputError, match="no finished run 16"):
+        sc.screen(study, "paper", [sc.Candidate(WIN, (16,))], 1.0)
+    with pytest.raises(InputError, match="cannot also be a candidate"):
+        sc.screen(study, BASE, [sc.Candidate(BASE, (16,))], 1.0)
+    with pytest.raises(InputError, match="runs after @"):
+        sc.parse_candidate("x@16,a", [1])
+    for argv, msg in ((["--candidate", "nope"], "no preset 'nope'"),
+                      (["--candidate", f"{WIN}@99"], "run 99 is not a run of the design")):
+        assert main(["loop", "screen", "--study", str(study), "--no-run", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0], err
+
+
+def test_the_acerola_screen_rules_pick_the_issues_points():
+    """The committed [screen] rules on the committed paper_eq7 runs choose the runs issue 25 names: the worst
+    misses 16 and 22, the mu_r pair 23/24, the centre 27 and a slipping bed at mu_s 0.2."""
+    base, why, _ = runs_screen.plan("studies/acerola_ccd", ["paper_eq7_wall05"])
+    runs = [p["run"] for p in why]
+    assert base == "paper_eq7" and runs[:5] == [16, 22, 23, 24, 27]
+    design = pd.read_csv("studies/acerola_ccd/table2.csv")
+    assert float(design.set_index("run").at[runs[5], "x3"]) == -1.0      # mu_s 0.2

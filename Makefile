@@ -63,7 +63,7 @@ test-fast: setup
 lint:
 	$(call install_missing,python3-flake8)
 	$(PYTHON) -m flake8 analysis yade_scripts tests bench
-	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$' || true); \
+	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$|/runs/.*/cross_section\.png$$' || true); \
 	  if [ -n "$$media" ]; then echo "lint: derived media tracked in git (rebuilt by a command; see .gitignore):" >&2; \
 	  echo "$$media" | sed 's/^/  /' >&2; exit 1; fi
 

@@ -455,8 +455,7 @@ def _picks(c: Context) -> list[tuple[str, int, float, Path | None]]:
     out = []
     for label, part in (("best", best), ("worst", worst)):
         for r in part.itertuples():
-            png = c.study.directory / r.folder / "cross_section.png"
-            out.append((label, int(r.run), float(r.phi), png if png.is_file() else None))
+            out.append((label, int(r.run), float(r.phi), c.study.directory / r.folder))
     return out
 
 
@@ -500,7 +499,8 @@ def section_figures(c: Context) -> list[str]:
         links = ", ".join(f"[run {run}]({os.path.relpath(png, c.out)})" for _, run, _, png in picks if png)
         lines += [f"![cross sections]({F['cross']})", "",
                   f"Cross-sections at the end of the run, like the paper's Figure 2: (a) closest to {c.target:g} deg, "
-                  f"(b) farthest. Originals: {links or 'none'}.", ""]
+                  f"(b) farthest, each drawn from its run's last snapshot (snapshot.csv.gz; the run folder's "
+                  f"cross_section.png is drawn the same way where it is missing). Runs: {links or 'none'}.", ""]
     if "diagnosis" in F:
         lines += [f"![residual diagnosis]({F['diagnosis']})", "", "Residuals of the quadratic (open circles) and "
                   "of the quadratic plus the effect the diagnosis found (red) against each coded factor and the run "

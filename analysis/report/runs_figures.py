@@ -65,8 +65,34 @@ def _read_png(path: Path):
         return None
 
 
+def cross_section_png(folder: Path) -> Path | None:
+    """The run's cross_section.png (derived: run_files.DERIVED_FILES), drawn from its snapshot.csv.gz as the
+    drum drew it at the end of the run (the free-surface fit of that last sample) when the folder lacks it
+    (a clone holds no derived file); None if the run has no snapshot or summary to draw it from."""
+    png = Path(folder) / "cross_section.png"
+    if png.is_file():
+        return png
+    snap = Path(folder) / "snapshot.csv.gz"
+    summ = run_files.read_summary(str(folder))
+    if summ is None or not snap.is_file() or not (summ.get("preset_settings") or {}).get("drum_diameter"):
+        return None
+    from analysis.model import angle as angle_mod
+    pts, rad = run_files.read_snapshot(str(snap))
+    big_r = 0.5 * float(summ["preset_settings"]["drum_diameter"])
+    try:
+        fs = angle_mod.free_surface_angle(pts, rad, big_r, axis="y")
+    except (ValueError, ArithmeticError):
+        return None
+    a = summ.get("angle") or {}
+    title = (f"run {summ.get('run')}: {a.get('mean_deg') or float('nan'):.1f} deg (+- {a.get('std_deg') or 0:.1f}), "
+             f"t = {(summ.get('phases') or {}).get('end_s') or float('nan'):.2f} s, {summ.get('status')}")
+    angle_mod.draw_cross_section(pts, rad, big_r, fs, str(png), title=title)
+    return png
+
+
 def cross_section_sheet(picks: list[tuple[str, int, float, Path | None]], path: Path, target: float) -> Path | None:
-    """Cross-section PNGs of the chosen runs side by side in one row: (a) best, then (b) worst (paper Fig. 2)."""
+    """Cross-section PNGs of the chosen runs side by side in one row: (a) best, then (b) worst (paper Fig. 2);
+    each pick's PNG path, or its run folder (the picture drawn from the snapshot when missing)."""
     if not picks:
         return None
     plt = _plt()
@@ -74,6 +100,8 @@ def cross_section_sheet(picks: list[tuple[str, int, float, Path | None]], path: 
     tags = {"best": "(a) best", "worst": "(b) worst"}
     for ax, (label, run, phi, png) in zip(axes[0], picks):
         ax.axis("off")
+        if png is not None and Path(png).is_dir():
+            png = cross_section_png(Path(png))
         img = _read_png(png) if png is not None else None
         if img is not None:
             ax.imshow(img)

@@ -7,11 +7,13 @@
   summary's sample count and mean |angle| (to the CSV's 6 significant digits);
 * ``snapshot.csv.gz``: a complete gzip stream (its CRC32 and length trailer detect truncation and
   flipped bytes), header ``x,y,z,r,particle``, one row per sphere (``n_spheres``);
-* ``cross_section.png``: PNG signature and the final IEND chunk (truncation);
+* ``cross_section.png`` (derived, optional: drawn again from the snapshot where absent): PNG signature and
+  the final IEND chunk (truncation), when it is there;
 * ``frames.npz`` (runs that list ``frames`` in their summary): readable, every array of the expected
   shape, one frame per sample (analysis.study.frames).
 
-If the summary lists ``files`` ({name: sha256}), those digests are checked too.
+If the summary lists ``files`` ({name: sha256}), those digests are checked too, except the derived files'
+(run_files.DERIVED_FILES: older summaries list the picture, which a clone does not hold).
 A run that fails any check is not used: the pipeline moves it aside and computes it again.
 """
 from __future__ import annotations
@@ -143,6 +145,8 @@ def check_run(folder: str, summary: dict | None = None) -> str | None:
     if summary is None:
         return "summary.json missing, truncated or altered (checksum)"
     for name, digest in (summary.get("files") or {}).items():
+        if name in run_files.DERIVED_FILES:
+            continue
         p = os.path.join(folder, name)
         if not os.path.isfile(p) or _sha256(p) != digest:
             return f"{name}: sha256 differs from the summary's"
@@ -158,8 +162,8 @@ def check_run(folder: str, summary: dict | None = None) -> str | None:
         why = check_snapshot(snap, summary) if os.path.exists(snap) else "snapshot.csv.gz missing"
         if why:
             return why
-    if os.path.exists(png) or needs_pictures:
-        why = check_png(png) if os.path.exists(png) else "cross_section.png missing"
+    if os.path.exists(png):
+        why = check_png(png)
         if why:
             return why
     if summary.get("frames"):

@@ -81,8 +81,13 @@ def write_summary(folder: str, summary: dict) -> None:
     write_json_atomic(os.path.join(folder, "summary.json"), summary)
 
 
-def file_digests(folder: str, skip: tuple[str, ...] = ("summary.json", "progress.json")) -> dict[str, str]:
-    """sha256 of every file of a run folder except the summary itself and the progress file."""
+# files of a run folder that a command rebuilds from its measured data (not committed, not digested, optional):
+# the cross-section picture is drawn again from snapshot.csv.gz (analysis.report.runs_figures.cross_section_png)
+DERIVED_FILES = ("cross_section.png",)
+
+
+def file_digests(folder: str, skip: tuple[str, ...] = ("summary.json", "progress.json") + DERIVED_FILES) -> dict[str, str]:
+    """sha256 of every file of a run folder except the summary itself, the progress file and the derived ones."""
     out = {}
     for name in sorted(os.listdir(folder)):
         path = os.path.join(folder, name)

@@ -1,4 +1,5 @@
-"""CLI verb ``ccd``: run the study's design through yade-batch (analysis.runs.pipeline) or SLURM (analysis.runs.slurm)."""
+"""CLI verb ``ccd``: run the study's design through yade-batch (analysis.runs.pipeline) or SLURM
+(analysis.runs.slurm.submit); ``--status``: analysis.runs.status, analysis.runs.slurm.status."""
 from __future__ import annotations
 
 import argparse
@@ -45,14 +46,15 @@ def run(args: argparse.Namespace) -> int:
     if args.collect_only:
         return collect_ccd(args.study, args.preset, runs=runs, threads=args.threads, report=not args.no_report)
     if args.scheduler == "slurm":
-        from analysis.runs import slurm
         if args.status:
-            return slurm.slurm_status(args.study, args.preset, runs=runs)
-        return slurm.run_slurm(args.study, args.preset, threads=args.threads, runs=runs,
-                               partition=args.partition, account=args.account, dry_run=args.dry_run,
-                               wait=args.wait, poll_s=args.poll)
+            from analysis.runs.slurm.status import slurm_status
+            return slurm_status(args.study, args.preset, runs=runs)
+        from analysis.runs.slurm.submit import run_slurm
+        return run_slurm(args.study, args.preset, threads=args.threads, runs=runs,
+                         partition=args.partition, account=args.account, dry_run=args.dry_run,
+                         wait=args.wait, poll_s=args.poll)
     if args.status:
-        from analysis.runs import slurm
-        return slurm.local_status(args.study, args.preset, runs=runs)
+        from analysis.runs.status import local_status
+        return local_status(args.study, args.preset, runs=runs)
     return run_ccd(args.study, args.preset, jobs=args.jobs, threads=args.threads, poll_s=args.poll,
                    runs=runs, report=not args.no_report)

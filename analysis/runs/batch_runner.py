@@ -61,15 +61,19 @@ def folder_states(runs: list[tuple[int, str]], verify: bool = False) -> list[Run
         if summ is not None and (not verify or run_check.check_run(folder, summ) is None):
             out.append(RunState(r, folder, "done", summary=summ))
             continue
-        prog = None
-        try:
-            with open(os.path.join(folder + ".partial", "progress.json"), encoding="utf-8") as f:
-                prog = json.load(f)
-        except (OSError, ValueError):
-            pass
+        prog = read_progress(folder)
         live = prog is not None and run_lock_held(folder)
         out.append(RunState(r, folder, "running" if live else "pending", progress=prog if live else None))
     return out
+
+
+def read_progress(folder: str) -> dict | None:
+    """The ``progress.json`` a run in progress keeps in ``<folder>.partial/``; None when there is none."""
+    try:
+        with open(os.path.join(folder + ".partial", "progress.json"), encoding="utf-8") as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
 
 
 def run_lock_held(folder: str) -> bool:

@@ -30,7 +30,8 @@ import pandas as pd
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
 from analysis.report import document
-from analysis.runs import slurm
+from analysis.runs.slurm.scripts import partition_and_account
+from analysis.runs.slurm.submit import submit
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.results import runs_table as results
 from analysis.stats.calibration import calibrate, refine
@@ -192,7 +193,7 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     """Plan (or reuse) the sets, run the unfinished ones (each ``replicates`` times, one seed each), rewrite the
     report; 0 ok, 1 a run failed. ``scheduler`` "local": through the batch runner of ``make ccd``
     (analysis.runs.batch_runner: the preset's lock, signals, process group); "slurm": as one SLURM array and a
-    collect job (analysis.runs.slurm.submit, the path of ``make ccd SCHEDULER=slurm``; ``dry_run`` prints the
+    collect job (analysis.runs.slurm.submit.submit, the path of ``make ccd SCHEDULER=slurm``; ``dry_run`` prints the
     scripts, ``wait`` blocks for the collect job). ``collect_only``: compute nothing, report what is there (what
     the SLURM collect job runs). ``measure_time`` [simulated s]: each run's measuring window (0: the preset's;
     None: the plan's), fixed in the plan. ``launcher``: the local job executable (tests pass a stand-in)."""
@@ -228,13 +229,13 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
         print(f"[confirm] set {k} ({r.name}): surface predicts {r.pred:.2f} deg [{r.pi_low:.1f}, {r.pi_high:.1f}] "
               "at " + ", ".join(f"{f.name} {getattr(r, f.name):.4g}" for f in study.factors), file=out, flush=True)
     if scheduler == "slurm" and not collect_only:
-        partition, account = slurm.partition_and_account(partition, account)
+        partition, account = partition_and_account(partition, account)
         collect = (f"confirm --study {os.path.abspath(study_dir)} --preset {preset} --sets {n_sets} "
                    f"--replicates {replicates} --surface {source} --threads {threads} --collect-only")
-        return slurm.submit(study, study_dir, preset, rows, lambda verify: folder_states(folders, verify=verify),
-                            unfinished, threads,
-                            partition, account, dry_run, wait, poll_s, out, name=prefix, collect_args=collect,
-                            verb="confirm" if source == "preset" else "transfer")
+        return submit(study, study_dir, preset, rows, lambda verify: folder_states(folders, verify=verify),
+                      unfinished, threads,
+                      partition, account, dry_run, wait, poll_s, out, name=prefix, collect_args=collect,
+                      verb="confirm" if source == "preset" else "transfer")
     if todo and not collect_only:
         preflight(runs_dir, len(todo), int(preset_settings(study, preset)["n_particles"]),
                   also_writes=[study.directory / "report" / preset] if report else [])

@@ -1,7 +1,7 @@
 """analysis.stats.intervals: run ids as ranges (the report's 'missing: 3-10' and sbatch's --array=2-4,7)."""
 from analysis.stats.intervals import contiguous_ranges
 from analysis.report.markdown import run_ranges
-from analysis.runs.slurm import array_spec
+from analysis.runs.slurm.commands import array_spec
 
 
 def test_ranges_merge_consecutive_ids_sort_and_drop_duplicates():

@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -117,6 +117,8 @@ class Study:
     paper: dict[str, Any] = field(default_factory=lambda: dict(PAPER_DEFAULTS))
     # [calibration]: the sequential calibration's free factors and its confirmation standard (CALIBRATION_DEFAULTS)
     calibration: dict[str, Any] = field(default_factory=dict)
+    # [clump]: the clump template's shape and what it records (CLUMP_KEYS; analysis.model.clump_template)
+    clump: dict[str, Any] = field(default_factory=dict)
 
     @property
     def directory(self) -> Path:
@@ -255,6 +257,47 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
     return out
 
 
+# [clump] key -> (lowest, highest) for a number, None for a string; all optional here, the shape's four are
+# required by the clump template (python3 -m analysis clump)
+CLUMP_KEYS: dict[str, tuple[float, float] | None] = {
+    "taper": (0.0, 1.9),                 # -: half-width +-taper/2 from the narrow to the broad end
+    "bend_per_r": (0.0, 1.0),            # 1/r: curvature of the centre line
+    "jitter_over_r": (0.0, 0.5),         # r: std of each centre's fixed-seed displacement
+    "width_over_thickness": (1.0, 10.0), # -: how flat the body is
+    "sphericity_sd": (0.0, 1.0),         # -: the measured sphericity's spread, drawn on the template's figure
+    "label": None,                       # what the particle is, for the figure's title (default: the study name)
+    "about": None,                       # the template's first line
+    "note": None,                        # a remark on the source, recorded in the template
+    "measured_diameter_key": None,       # record [material] particle_diameter in the template under this key
+}
+
+
+def _clump_section(src: str, table: Any) -> dict[str, Any]:
+    """[clump]: numbers in their ranges, strings not empty; {} when the study has no such section."""
+    if table is None:
+        return {}
+    where = f"{src}: [clump]"
+    if not isinstance(table, dict):
+        raise InputError(f"{where} must be a table")
+    unknown = [k for k in table if k not in CLUMP_KEYS]
+    if unknown:
+        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(CLUMP_KEYS)})")
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        rng = CLUMP_KEYS[k]
+        if rng is None:
+            if not isinstance(v, str) or not v.strip():
+                raise InputError(f"{where} {k} = {v!r} must be a non-empty string")
+            out[k] = v
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not rng[0] <= float(v) <= rng[1]:
+            raise InputError(f"{where} {k} = {v!r} must be a number in [{rng[0]:g}, {rng[1]:g}]")
+        out[k] = float(v)
+    if "measured_diameter_key" in out and not NAME_RE.match(out["measured_diameter_key"]):
+        raise InputError(f"{where} measured_diameter_key = {out['measured_diameter_key']!r} is not an identifier")
+    return out
+
+
 def load_study(path: str | Path) -> Study:
     """Read ``DIR/study.toml`` (or the toml file itself) and validate it; raises InputError."""
     p = Path(path)
@@ -339,8 +382,9 @@ def load_study(path: str | Path) -> Study:
     study = sec["study"]
     paper = _paper_section(src, data.get("paper", {}), [f.key for f in factors])
     calibration = _calibration_section(src, data.get("calibration"), [f.key for f in factors])
+    clump = _clump_section(src, data.get("clump"))
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration)
+                 calibration=calibration, clump=clump)

@@ -185,6 +185,26 @@ def test_cli_regenerates_the_committed_template(tmp_path, template):
     assert np.abs(made - committed).max() <= 1e-12
 
 
+def test_the_template_shape_is_the_study_data(template):
+    """The ribbon's taper, bend, jitter and flatness are the study's [clump] table, not code constants."""
+    from analysis.study.definition import load_study
+    clump, gen = load_study(STUDY).clump, template["generator"]
+    assert (gen["taper"], gen["bend_per_r"], gen["jitter_over_r"], gen["width_over_thickness_target"]) == \
+        (clump["taper"], clump["bend_per_r"], clump["jitter_over_r"], clump["width_over_thickness"])
+
+
+def test_a_study_without_the_shape_is_refused_in_one_line(tmp_path, capsys):
+    from analysis.cli.main import main
+    study = tmp_path / "study"
+    study.mkdir()
+    text = (STUDY / "study.toml").read_text(encoding="utf-8")
+    (study / "study.toml").write_text(text.replace("\nbend_per_r = 0.03", "\n", 1), encoding="utf-8")
+    assert main(["clump", "--study", str(study), "--png", "none"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "[clump] bend_per_r missing (needed for the clump template)" in err
+    assert not (study / "clump_template.json").exists()
+
+
 def test_unreachable_sphericity_is_refused_in_one_line(tmp_path, capsys):
     from analysis.cli.main import main
     out = tmp_path / "x.json"

@@ -77,6 +77,10 @@ def write(tmp_path, text):
     ('best_runs = [16, 20, 25]', 'best_runs = [16, 0]', "best_runs = [16, 0] must be a list of run ids"),
     ('dominant_factors = ["x3", "x4"]', 'dominant_factors = ["x3", "x9"]', "dominant_factors = ['x3', 'x9']"),
     ('removed_runs = [21]', 'removed_run = [21]', "[paper] unknown key 'removed_run'"),
+    ('taper = 0.5', 'taper = 2.5', "[clump] taper = 2.5 must be a number in [0, 1.9]"),
+    ('jitter_over_r = 0.05', 'jiter_over_r = 0.05', "[clump] unknown key 'jiter_over_r'"),
+    ('label = "acerola"', 'label = ""', "[clump] label = '' must be a non-empty string"),
+    ('measured_diameter_key = "paper_pycnometer_d_p"', 'measured_diameter_key = "d p"', "is not an identifier"),
 ])
 def test_validation_errors(tmp_path, old, new, msg):
     assert old in TOML, old

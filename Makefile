@@ -31,8 +31,8 @@ help:
 	@echo "make vtk RUN=runs/<preset>/runNN           ParaView files of a run's frames (replayed, not simulated)"
 	@echo "make crosscheck [POINTS=27,28] [COHESION=off]  the drum in LIGGGHTS at design points (docs/crosscheck.md)"
 	@echo "make crosscheck-table                      the cross-check table and figure from the points that exist"
-	@echo "make bench                                 speed benchmark (writes bench/results.json)"
-	@echo "make bench-scaling                         step cost vs particle count (bench/scaling.json)"
+	@echo "make bench                                 speed benchmark (writes bench/speed/results/drum_vs_liggghts.json)"
+	@echo "make bench-scaling                         step cost vs particle count (bench/speed/results/scaling.json)"
 	@echo "make bench-calibration [SEEDS=1,2,3]       oracle calls to a confirmed set: the loop vs GrainLearning (bench venv)"
 
 # $(call install_missing,PACKAGES): apt-get install those not installed yet
@@ -61,7 +61,7 @@ test-fast: setup
 
 lint:
 	$(call install_missing,python3-flake8)
-	$(PYTHON) -m flake8 analysis yade_scripts tests bench
+	$(PYTHON) -m flake8 analysis yade_scripts tests bench studies
 	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$' || true); \
 	  if [ -n "$$media" ]; then echo "lint: derived media tracked in git (rebuilt by a command; see .gitignore):" >&2; \
 	  echo "$$media" | sed 's/^/  /' >&2; exit 1; fi
@@ -121,11 +121,11 @@ vtk: setup
 
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup
-	bench/run_bench.sh
+	bench/speed/run_bench.sh
 
-# step cost against particle count (150-1250 clumps, 1 and 2 threads): bench/scaling.{json,png}
+# step cost against particle count (150-1250 clumps, 1 and 2 threads): bench/speed/results/scaling.{json,png}
 bench-scaling: setup
-	bench/run_scaling.sh
+	bench/speed/run_scaling.sh
 
 # oracle calls to a confirmed 52.6-deg set, the sequential loop against GrainLearning (issue 24), on the analytic
 # oracles: bench/calibration/results.json; GrainLearning only in a venv outside the repository (VENV=/work/venv-gl)
@@ -135,7 +135,7 @@ bench-calibration: setup
 
 # engine profile over Verlet distances (the earlier sweep): make bench-verlet
 bench-verlet: setup
-	bench/run_profile.sh 0.02,0.05,0.1,0.3
+	bench/speed/run_profile.sh 0.02,0.05,0.1,0.3
 
 # ---- a third code as referee (issue 16, docs/crosscheck.md) -----------------
 # make crosscheck [POINTS=27,28,23,24,...] [COHESION=matched|off]: the same drum in LIGGGHTS 3.8.0 (Debian's

@@ -16,7 +16,7 @@ from yade_scripts import contact_model
 # Collision masks: particles 0b011, drum facets 0b110, and the collider's avoidSelfInteractionMask 0b100, so
 # particle-particle and particle-facet pairs collide but facet-facet pairs are never created. Without this
 # the rotating facets hold ~3,000 potential facet-facet interactions that no functor handles (no force:
-# removing them changes no physics; measured ~5 % of the step, bench/README.md).
+# removing them changes no physics; measured ~5 % of the step, bench/speed/README.md).
 PARTICLE_MASK = 0b011
 WALL_MASK = 0b110
 AVOID_SELF_MASK = 0b100

@@ -23,7 +23,7 @@ quaternions are (w, x, y, z), unit, rotating a clump's body frame into the lab f
 Runs before 2026-12-18 stored ``pos``, ``quat``, ``vel``, ``angvel`` as float32 (f4); :func:`read_frames` reads
 both and gives float32 arrays. The compact form is 42 % smaller (a paper run's 80 frames: 2.53 -> 1.47 MB) and moves
 no number read from it by more than 0.009 deg (four angle estimators) or 0.14 % (flowing-layer depth, surface
-velocity, wall ratio) on five committed runs (bench/frames_compact/results.json).
+velocity, wall ratio) on five committed runs (bench/validation/frames_compact.json).
 
 While a run is under way each frame is its own small file in ``<run>.partial/frames/`` (so a crash loses
 at most the sample being written, and a resume drops the frames after its checkpoint); the run packs them

@@ -154,7 +154,7 @@ def test_false_positive_rate_on_pure_noise():
 
 
 def test_bench_false_positive_rate_committed():
-    with open(f"{ROOT}/bench/diagnose_false_positive.json") as fh:
+    with open(f"{ROOT}/bench/validation/diagnose_false_positive.json") as fh:
         b = json.load(fh)
     fp = b["false_positive"]["k5_paper_design"]
     assert fp["seeds"] >= 500 and fp["wilson95"][0] <= b["alpha"]

@@ -1,6 +1,6 @@
 """False-positive rate and power curves of ``analysis.stats.diagnosis`` on generated CCD data.
 
-  PYTHONPATH=. /usr/bin/python3 bench/diagnose_fpr.py [--seeds 500] [--power-seeds 40] [--out bench/diagnose_false_positive.json]
+  PYTHONPATH=. /usr/bin/python3 bench/validation/diagnose_fpr.py [--seeds 500] [--power-seeds 40] [--out bench/validation/diagnose_false_positive.json]
 
 False positives: pure noise (random DEM-size quadratic + N(0, 1) deg) on the paper's
 design (k=5, 2^(5-1) E=ABCD core, 2 centre points, 28 runs) for ``--seeds`` seeds, and
@@ -18,7 +18,7 @@ import sys
 import time
 from multiprocessing import Pool
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 from analysis.stats.datagen import generate  # noqa: E402
 from analysis.stats.diagnosis import diagnose  # noqa: E402
@@ -81,7 +81,7 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=500)
     ap.add_argument("--power-seeds", type=int, default=40)
     ap.add_argument("--procs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--out", default="bench/diagnose_false_positive.json")
+    ap.add_argument("--out", default="bench/validation/diagnose_false_positive.json")
     a = ap.parse_args()
     t0 = time.time()
     jobs = [("none", 5, "none", 0.0, (), None, s) for s in range(a.seeds)]

@@ -2,7 +2,7 @@
 
     scaling_summary.py --samples SAMPLES.jsonl --out DIR     -> DIR/scaling.json, DIR/scaling.png
 
-Samples are bench/drum_scaling.py's 'time' lines (one per size, thread count and round). The growth
+Samples are bench/speed/drum_scaling.py's 'time' lines (one per size, thread count and round). The growth
 exponent b of ms_per_step ~ a n^b is the least-squares slope in log-log over the sizes (b = 1: linear).
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_scaling.sh)
+from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/speed/run_scaling.sh)
 
 
 def aggregate(samples: list[dict]) -> dict:

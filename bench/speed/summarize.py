@@ -1,7 +1,7 @@
-"""Benchmark bookkeeping for bench/run_bench.sh (plain Python, no YADE).
+"""Benchmark bookkeeping for bench/speed/run_bench.sh (plain Python, no YADE).
 
     summarize.py --peer-log LOG --procs P --round R --load "1.0 0.9 0.8"   -> one JSON sample line (stdout)
-    summarize.py --samples SAMPLES.jsonl --out bench/results.json         -> medians and ratios
+    summarize.py --samples SAMPLES.jsonl --out bench/speed/results/drum_vs_liggghts.json         -> medians and ratios
 
 A LIGGGHTS sample is the peer's rotation phase: its log has one 'Loop time of T on P procs for N steps'
 line per run command (fill, settle, then the rotation chunks); the first rotation chunk is spin-up, the
@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/run_bench.sh)
+from analysis.study.run_files import write_text_atomic   # run with PYTHONPATH=. (bench/speed/run_bench.sh)
 
 LOOP_RE = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
 PEER_DT = 2.7e-5
@@ -89,7 +89,7 @@ def aggregate(samples: list[dict]) -> dict:
                                   "n_spheres") if k in s} for s in samples if s["code"] == "yade"]
     return {
         "what": "paper-preset YADE drum (centre point, steady rotation, 627 clumps x 12 spheres) vs the LIGGGHTS "
-                "3.8.0 peer case of the same drum, interleaved in one run (bench/run_bench.sh)",
+                "3.8.0 peer case of the same drum, interleaved in one run (bench/speed/run_bench.sh)",
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "machine": f"{platform.machine()} {os.cpu_count()} cores",
         "cpu": _cpu_model(), "yade": "2023.02a", "liggghts": "3.8.0 (Debian 12)",
         "medians": med, "ratio_yade_over_liggghts": ratios,

@@ -1,6 +1,6 @@
 """Eq. 7's demand against the object-rolling engine's cap, on a steady object-rolling drum bed (a YADE script).
 
-    yade_scripts/yade_job.py -x bench/object_rolling_cap.py STATE MU_R OUT.json [SAMPLES] [EVERY]
+    yade_scripts/yade_job.py -x studies/acerola_ccd/measurements/object_rolling_cap.py STATE MU_R OUT.json [SAMPLES] [EVERY]
 
 STATE: a saved drum in steady rotation with ``rolling_model = "object"`` (its PyRunner names the hold
 interval). From it, SAMPLES times (default 20, each after 50 steps of the saved scene's own dynamics), per

@@ -1,6 +1,6 @@
 """Profile the paper-preset drum at the centre point in steady rotation (a YADE script).
 
-    yade_scripts/yade_job.py --threads=1 -x bench/drum_profile.py [STATE] [VERLET_FACTORS] [STEPS] [VARIANT]
+    yade_scripts/yade_job.py --threads=1 -x bench/speed/drum_profile.py [STATE] [VERLET_FACTORS] [STEPS] [VARIANT]
 
 Builds the centre-point scene (paper preset) once, settles it and turns the drum for 0.6 s, caching
 the state in STATE (default /tmp/drum_profile_state.yade.gz); then for each Verlet factor (comma list,

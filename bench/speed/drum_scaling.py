@@ -1,6 +1,6 @@
 """Cost of the paper-preset drum step against the number of particles (a YADE script).
 
-    yade_scripts/yade_job.py --threads=N -x bench/drum_scaling.py STATE_DIR SIZES STEPS build|time
+    yade_scripts/yade_job.py --threads=N -x bench/speed/drum_scaling.py STATE_DIR SIZES STEPS build|time
 
 The centre-point drum (paper preset, G = 6 MPa) with n clumps in a drum of the paper's diameter whose
 length grows with n (L = 0.1 m x n / 627), so every size has the paper's fill level and cross-section:

@@ -1,8 +1,8 @@
 """Cost of Eq. 7's object-rolling engines on a steady drum bed, side by side in one process (a YADE script).
 
-    yade_scripts/yade_job.py --threads=1 -x bench/object_rolling_cost.py STATE [STEPS] [ROUNDS] [OUT.json]
+    yade_scripts/yade_job.py --threads=1 -x bench/speed/object_rolling_cost.py STATE [STEPS] [ROUNDS] [OUT.json]
 
-STATE: a saved paper-preset drum in steady rotation (made by bench/drum_profile.py, or any drum run's
+STATE: a saved paper-preset drum in steady rotation (made by bench/speed/drum_profile.py, or any drum run's
 checkpoint). The variants, reloaded from STATE and interleaved ROUNDS times (so slow drifts of a shared
 machine hit all of them), each 100 warm-up steps then STEPS timed steps:
 - ``none``: YADE's engines only, the object-rolling PyRunner off (the step the overhead is measured on);
@@ -11,7 +11,7 @@ machine hit all of them), each 100 warm-up steps then STEPS timed steps:
 - ``split_k10``: ObjectRolling, torques every step, demand every 10 steps (preset paper_eq7).
 Prints one JSON line per sample: ms per step, the variant's overhead over ``none`` of the same round, and
 YADE's engine timing (the object-rolling PyRunner's own ms per step over the other engines' ms per step);
-OUT (default bench/object_rolling.json): the samples, the median ms per step of each variant and the median
+OUT (default bench/speed/results/object_rolling.json): the samples, the median ms per step of each variant and the median
 of its per-round overhead over ``none``, with machine and date. The torques use the centre point's mu_r;
 STATE may be a YADE-law bed (make bench's): the engines' cost is their walk over the same contacts.
 """
@@ -32,7 +32,7 @@ import yade_scripts.contact_model as cm
 state = sys.argv[1]
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
-out_path = sys.argv[4] if len(sys.argv) > 4 else "bench/object_rolling.json"
+out_path = sys.argv[4] if len(sys.argv) > 4 else "bench/speed/results/object_rolling.json"
 MU_R = 0.125                     # the centre point's
 VARIANTS = {"none": None,
             "reference_every10": (f"import yade_scripts.contact_model as _cm; _cm.apply_object_rolling_torques({MU_R}, O.dt, 10)", 10),

@@ -1,8 +1,8 @@
 """Eq. 7's lever on the contacts of a steady drum bed (a YADE script).
 
-    yade_scripts/yade_job.py -x bench/contact_levers.py STATE [OUT.json]
+    yade_scripts/yade_job.py -x studies/acerola_ccd/measurements/contact_levers.py STATE [OUT.json]
 
-STATE: a saved paper-preset centre-point drum in steady rotation (bench/drum_profile.py writes one, e.g.
+STATE: a saved paper-preset centre-point drum in steady rotation (bench/speed/drum_profile.py writes one, e.g.
 /tmp/drum_bench/yade_state_<hash>.yade.gz from make bench). For every real contact and each clump member in
 it, R_i = |contact point - centre of mass of the member's clump| (EDEM's lever of the rolling torque,
 Eq. 7), and the normal force. Prints (and writes) the mean and normal-force-weighted R_i [mm] and their

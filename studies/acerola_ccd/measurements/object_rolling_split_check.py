@@ -1,7 +1,7 @@
 """The split engine (ObjectRolling: demand every K steps) against the reference engine recomputed every step,
 from one steady object-rolling drum bed (a YADE script).
 
-    yade_scripts/yade_job.py --threads=1 -x bench/object_rolling_split_check.py STATE MU_R OUT.json [STEPS]
+    yade_scripts/yade_job.py --threads=1 -x studies/acerola_ccd/measurements/object_rolling_split_check.py STATE MU_R OUT.json [STEPS]
 
 For each engine (reference every = 1; split K = 10) the state is reloaded and run STEPS steps; printed and
 written: the engines' applied and demanded torque summed over the steps, the share of updates at the cap,

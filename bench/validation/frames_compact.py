@@ -2,7 +2,7 @@
 as int16, velocities as float16) on committed runs: bytes of frames.npz before and after, and every angle estimator
 and flow number read from them before and after (issue 26: each must move by less than 0.05 deg, or 1 %).
 
-    /usr/bin/python3 bench/frames_compact/measure.py RUN_FOLDER... > bench/frames_compact/results.json
+    /usr/bin/python3 bench/validation/frames_compact.py RUN_FOLDER... > bench/validation/frames_compact.json
 """
 import io
 import json
@@ -53,7 +53,7 @@ def main(folders):
                      "bytes_float32": os.path.getsize(os.path.join(folder, fr.FRAMES_FILE)),
                      "bytes_compact": compact_bytes, "max_pos_error_m": float(np.abs(g.pos - f.pos).max()),
                      "max_vel_error_m_s": float(np.abs(g.vel - f.vel).max()), "numbers": moves})
-    return {"made": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": "bench/frames_compact/measure.py " + " ".join(
+    return {"made": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": "bench/validation/frames_compact.py " + " ".join(
         os.path.relpath(x) for x in folders), "runs": rows}
 
 

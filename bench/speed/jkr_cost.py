@@ -1,9 +1,9 @@
 """Cost of the JKR cohesion engine (yade_scripts.jkr_cohesion) on a settled 627-clump drum bed, side by side
 in one process (a YADE script).
 
-    yade_scripts/yade_job.py --threads=1 -x bench/jkr_cost.py STATE build
-    yade_scripts/yade_job.py --threads=1 -x bench/jkr_cost.py STATE time [STEPS] [ROUNDS] [OUT.json]
-    yade_scripts/yade_job.py --threads=1 -x bench/jkr_cost.py STATE profile [REPEATS] [OUT.json]
+    yade_scripts/yade_job.py --threads=1 -x bench/speed/jkr_cost.py STATE build
+    yade_scripts/yade_job.py --threads=1 -x bench/speed/jkr_cost.py STATE time [STEPS] [ROUNDS] [OUT.json]
+    yade_scripts/yade_job.py --threads=1 -x bench/speed/jkr_cost.py STATE profile [REPEATS] [OUT.json]
 
 ``build``: the centre-point paper-preset drum (627 clumps x 12 spheres, G = 6 MPa, gamma = 0.06 J/m^2), filled
 with a shorter settling between fill rounds (0.03 s instead of 0.08 s, to keep the build to a few minutes),
@@ -15,12 +15,12 @@ from STATE with the drum turning and interleaved ROUNDS times, 100 warm-up steps
 - ``jkr_edem``: the same without hysteresis (pairs interact from 1.2 |delta_c| apart: detection factor set).
 Prints one JSON line per sample: ms per step, the variant's wall-time ratio to ``yade_dmt`` of the same round,
 YADE's engine timing (the JKR PyRunner's own ms per step over the other engines' ms per step), real
-interactions and the engine's contact counts; OUT (default bench/jkr_cost.json): the samples and medians.
+interactions and the engine's contact counts; OUT (default bench/speed/results/jkr_cost.json): the samples and medians.
 ``profile``: where a walk's time goes: STATE loaded (JKR base, hysteresis), then the walk over the real
 interactions timed (process CPU ms per walk, REPEATS times, no stepping in between) with more and more of the
 engine's work: the list alone, reading ids/overlap/phys, + the normal, + two O.forces.addF, + a
 tangensOfFrictionAngle get and set, and JkrCohesion.step itself (whose friction set is then skipped: the
-overlaps do not move); OUT default bench/jkr_cost_profile.json.
+overlaps do not move); OUT default bench/speed/results/jkr_cost_profile.json.
 """
 import json
 import os
@@ -92,7 +92,7 @@ def commit() -> str:
     """The checkout's commit (+ "-dirty" if yade_scripts/ or bench/ differ from it)."""
     def git(*a):
         return subprocess.run(["git", *a], capture_output=True, text=True).stdout.strip()
-    dirty = git("status", "--porcelain", "yade_scripts", "bench/jkr_cost.py", "analysis/model/jkr.py")
+    dirty = git("status", "--porcelain", "yade_scripts", "bench/speed/jkr_cost.py", "analysis/model/jkr.py")
     return git("rev-parse", "--short", "HEAD") + ("-dirty" if dirty else "")
 
 
@@ -133,7 +133,7 @@ def profile(repeats: int, out_path: str) -> None:
 
     out = {"what": "CPU ms per walk over the real interactions of the settled bed, by how much of the JKR "
                    "engine's work it does (no stepping between walks)",
-           "command": "yade_scripts/yade_job.py --threads=1 -x bench/jkr_cost.py " + " ".join(sys.argv[1:]),
+           "command": "yade_scripts/yade_job.py --threads=1 -x bench/speed/jkr_cost.py " + " ".join(sys.argv[1:]),
            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": platform.node(), "commit": commit(),
            "repeats": repeats,
            "real_interactions": len(O.interactions.all(True)),
@@ -148,11 +148,11 @@ def profile(repeats: int, out_path: str) -> None:
 
 
 if mode == "profile":
-    profile(int(args[2]) if len(args) > 2 else 40, args[3] if len(args) > 3 else "bench/jkr_cost_profile.json")
+    profile(int(args[2]) if len(args) > 2 else 40, args[3] if len(args) > 3 else "bench/speed/results/jkr_cost_profile.json")
     raise SystemExit(0)
 steps = int(args[2]) if len(args) > 2 else 1000
 rounds = int(args[3]) if len(args) > 3 else 2
-out_path = args[4] if len(args) > 4 else "bench/jkr_cost.json"
+out_path = args[4] if len(args) > 4 else "bench/speed/results/jkr_cost.json"
 
 
 samples = []
@@ -189,7 +189,7 @@ for rnd in range(1, rounds + 1):
 
 summary = {"what": "JKR cohesion engine's cost per step on one settled 627-clump drum bed turning at 25 rpm, "
                    "interleaved in one process",
-           "command": "yade_scripts/yade_job.py --threads=1 -x bench/jkr_cost.py " + " ".join(sys.argv[1:]),
+           "command": "yade_scripts/yade_job.py --threads=1 -x bench/speed/jkr_cost.py " + " ".join(sys.argv[1:]),
            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": platform.node(), "cores": os.cpu_count(),
            "commit": commit(), "yade_version": str(yade.config.version), "steps_per_sample": steps, "rounds": rounds,
            "gamma": GAMMA, "w": W,

@@ -1,10 +1,10 @@
 """CPU time per step and per simulated second of YADE and LIGGGHTS on the same drum, measured in one sitting.
 
-    /usr/bin/python3 bench/crosscheck_cost.py --yade-state STATE --liggghts-dir DIR --run 28 [--steps 2000]
-        [--rounds 2] [--nice 19] [--out bench/crosscheck_cost.json]
+    /usr/bin/python3 bench/speed/crosscheck_cost.py --yade-state STATE --liggghts-dir DIR --run 28 [--steps 2000]
+        [--rounds 2] [--nice 19] [--out bench/speed/results/crosscheck_cost.json]
 
-YADE: bench/drum_profile.py on STATE (a steady centre-point bed of the paper preset, YADE's own law; built by
-``yade_scripts/yade_job.py -x bench/drum_profile.py STATE 0.1 10``). LIGGGHTS: a turning segment of the
+YADE: bench/speed/drum_profile.py on STATE (a steady centre-point bed of the paper preset, YADE's own law; built by
+``yade_scripts/yade_job.py -x bench/speed/drum_profile.py STATE 0.1 10``). LIGGGHTS: a turning segment of the
 cross-check input of design run ``--run`` from the restart in DIR/restart/ (copied from a point's checkpoint
 in its measuring phase; DIR also holds that point's drum.stl and clump.txt). Each code is run twice per round,
 for 10 and for 10 + STEPS steps, and the CPU time (user + system, from the kernel's rusage of the child) of the
@@ -24,7 +24,7 @@ import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 from analysis.crosscheck import liggghts_input as li  # noqa: E402
 from analysis.crosscheck.runner import LIGGGHTS, liggghts_version  # noqa: E402
@@ -46,7 +46,7 @@ def timed(args: list[str], cwd: str, env: dict | None = None) -> dict:
 
 def yade(state: str, steps: int, nice: int) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    r = timed(["nice", "-n", str(nice), sys.executable, str(LAUNCHER), "--threads=1", "-x", "bench/drum_profile.py",
+    r = timed(["nice", "-n", str(nice), sys.executable, str(LAUNCHER), "--threads=1", "-x", "bench/speed/drum_profile.py",
                state, "0.1", str(steps)], str(ROOT), env)
     line = next(ln for ln in r["stdout"].splitlines() if ln.startswith("{"))
     r["profile"] = json.loads(line)
@@ -72,7 +72,7 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--nice", type=int, default=19)
-    ap.add_argument("--out", default="bench/crosscheck_cost.json")
+    ap.add_argument("--out", default="bench/speed/results/crosscheck_cost.json")
     a = ap.parse_args()
     case = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), a.run)
     rounds = []
@@ -98,7 +98,7 @@ def main() -> int:
            ("yade_cpu_ms_per_step", "liggghts_cpu_ms_per_step", "yade_cpu_s_per_sim_s", "liggghts_cpu_s_per_sim_s",
             "ratio_per_step", "ratio_per_sim_s")}
     out = {"about": __doc__, "steps": a.steps, "rounds": rounds, "median": med, "nice": a.nice,
-           "yade_case": "bench/drum_profile.py: centre point, paper preset (YADE's own law), steady rotation",
+           "yade_case": "bench/speed/drum_profile.py: centre point, paper preset (YADE's own law), steady rotation",
            "liggghts_case": f"crosscheck input of design run {a.run} (cdt, SJKR matched), from a measuring-phase restart",
            "liggghts_version": liggghts_version(LIGGGHTS), "uname": " ".join(platform.uname()),
            "nproc": os.cpu_count(), "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

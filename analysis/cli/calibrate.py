@@ -6,15 +6,8 @@ sequential, regime-aware calibration with YADE (``make calibrate``, analysis.run
 from __future__ import annotations
 
 import argparse
-import json
-import os
 
-from analysis.runs.calibrate import calibrate_preset, calibrate_with_oracle
-from analysis.stats.calibration import calibrate, summary_text
-from analysis.cli.common import parse_runs
-from analysis.cli.fit import fit_from_args
-from analysis.errors import InputError
-from analysis.study.definition import load_study
+from analysis.runs.calibrate import calibrate_command
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -44,42 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    modes = [m for m in ("data", "preset", "oracle") if getattr(args, m)]
-    if len(modes) != 1:
-        raise InputError("calibrate: give exactly one of --data CSV, --preset NAME, --oracle MODULE:FUNCTION")
-    if args.oracle:
-        if not args.study or not args.out:
-            raise InputError("calibrate --oracle: needs --study DIR and --out DIR")
-        budget = 40 if args.budget is None else args.budget
-        res = calibrate_with_oracle(args.study, args.oracle, args.out, budget=budget, batch=args.batch,
-                                    seed=args.seed)
-        return 0 if res["stopped"] == "confirmed" else 1
-    if args.preset:
-        if not args.study:
-            raise InputError("calibrate --preset: needs --study DIR")
-        if args.scheduler != "local":
-            raise InputError(f"calibrate --scheduler {args.scheduler!r}: the sequential calibration runs locally "
-                             "only (SLURM arrays: not yet)")
-        budget = 16 if args.budget is None else args.budget
-        stop = calibrate_preset(args.study, args.preset, budget=budget, batch=args.batch, jobs=args.jobs,
-                                threads=args.threads, poll_s=args.poll)
-        return 0 if stop == "confirmed" else 1
-    if args.starts < 1:
-        raise InputError(f"--starts {args.starts}: must be >= 1")
-    fit, df = fit_from_args(args)
-    study_dir = args.study or os.path.dirname(os.path.abspath(args.data))
-    study = load_study(study_dir) if args.study or os.path.isfile(os.path.join(study_dir, "study.toml")) else None
-    checks = [r for r in parse_runs(args.check_runs, df, "--check-runs") if r in set(df["run"])] \
-        if "run" in df.columns else []
-    cal = calibrate(fit, args.target, args.region, args.starts, args.seed, check_runs=checks, study=study)
-    names = {f.key: f.name for f in study.factors} if study else None
-    print(f"surface: {len(fit.terms) - 1} terms, n = {fit.n}, R2 = {fit.r2:.3f}")
-    print(summary_text(cal, names=names))
-    if args.json:
-        out = {"target": cal.target, "bound": cal.bound, "level": cal.level, "reachable": cal.reachable,
-               "fit": fit.to_dict(), "nearest": cal.nearest.to_dict("records"),
-               "narrowest": cal.narrowest.head(20).to_dict("records"),
-               "checks": cal.checks.to_dict("records")}
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(out, fh, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
-    return 0
+    return calibrate_command(data=args.data, preset=args.preset, oracle=args.oracle, study_dir=args.study,
+                             out_dir=args.out, budget=args.budget, batch=args.batch, jobs=args.jobs,
+                             threads=args.threads, scheduler=args.scheduler, poll_s=args.poll, seed=args.seed,
+                             target=args.target, region=args.region, n_starts=args.starts,
+                             check_runs=args.check_runs, response=args.response, exclude=args.exclude,
+                             alpha=args.alpha, hierarchical=args.hierarchical, json_path=args.json)

@@ -1,14 +1,10 @@
-"""CLI verb ``ccd``: run the study's design through yade-batch (analysis.runs.pipeline) or SLURM
-(analysis.runs.slurm.submit); ``--status``: analysis.runs.status, analysis.runs.slurm.status."""
+"""CLI verb ``ccd``: run the study's design through yade-batch or SLURM, collect it, or show where each run
+stands (analysis.runs.ccd)."""
 from __future__ import annotations
 
 import argparse
 
-from analysis.cli.common import parse_runs
-from analysis.errors import InputError
-from analysis.runs.pipeline import collect_ccd, run_ccd
-
-SCHEDULERS = ("local", "slurm")
+from analysis.runs.ccd import ccd
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,27 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.scheduler not in SCHEDULERS:
-        raise InputError(f"--scheduler {args.scheduler!r}: unknown scheduler (allowed: {', '.join(SCHEDULERS)})")
-    slurm_only = [f for f, on in (("--dry-run", args.dry_run), ("--partition", args.partition is not None),
-                                  ("--account", args.account is not None), ("--wait", args.wait)) if on]
-    if slurm_only and args.scheduler != "slurm":
-        raise InputError(f"{slurm_only[0]}: only with --scheduler slurm (the scheduler is {args.scheduler!r})")
-    if args.collect_only and (args.status or args.dry_run or args.wait):
-        raise InputError("--collect-only: not with --status, --dry-run or --wait")
-    runs = parse_runs(args.runs, flag="--runs") if args.runs else None
-    if args.collect_only:
-        return collect_ccd(args.study, args.preset, runs=runs, threads=args.threads, report=not args.no_report)
-    if args.scheduler == "slurm":
-        if args.status:
-            from analysis.runs.slurm.status import slurm_status
-            return slurm_status(args.study, args.preset, runs=runs)
-        from analysis.runs.slurm.submit import run_slurm
-        return run_slurm(args.study, args.preset, threads=args.threads, runs=runs,
-                         partition=args.partition, account=args.account, dry_run=args.dry_run,
-                         wait=args.wait, poll_s=args.poll)
-    if args.status:
-        from analysis.runs.status import local_status
-        return local_status(args.study, args.preset, runs=runs)
-    return run_ccd(args.study, args.preset, jobs=args.jobs, threads=args.threads, poll_s=args.poll,
-                   runs=runs, report=not args.no_report)
+    return ccd(args.study, args.preset, scheduler=args.scheduler, jobs=args.jobs, threads=args.threads,
+               runs=args.runs, poll_s=args.poll,
+               report=not args.no_report, status=args.status, collect_only=args.collect_only, dry_run=args.dry_run,
+               partition=args.partition, account=args.account, wait=args.wait)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from analysis.results import runs_table as results
+from analysis.results.runs_table import collect_csv
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -16,10 +16,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    df = results.collect(args.study, args.preset)
-    out = args.out or results.default_results_path(args.study, args.preset)
-    results.write_results(df, out)
-    counts = df["status"].value_counts()
-    print(f"wrote {out}: {len(df)} runs (" + ", ".join(f"{s} {int(counts.get(s, 0))}"
-                                                     for s in results.STATUSES) + ")")
+    print(collect_csv(args.study, args.preset, args.out))
     return 0

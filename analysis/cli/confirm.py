@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from analysis.runs.confirm import refine_plan, run_confirmations
+from analysis.runs.confirm import confirm_command
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,11 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.refine is not None:
-        refine_plan(args.study, args.preset, args.refine, source=args.surface)
-        return 0
-    return run_confirmations(args.study, args.preset, n_sets=args.sets, jobs=args.jobs, threads=args.threads,
-                             new=args.new, report=not args.no_report, source=args.surface,
-                             replicates=args.replicates, scheduler=args.scheduler, partition=args.partition,
-                             account=args.account, dry_run=args.dry_run, wait=args.wait, poll_s=args.poll,
-                             collect_only=args.collect_only, measure_time=args.measure_time)
+    return confirm_command(args.study, args.preset, refine=args.refine, source=args.surface, n_sets=args.sets,
+                           jobs=args.jobs, threads=args.threads, new=args.new, report=not args.no_report,
+                           replicates=args.replicates, scheduler=args.scheduler, partition=args.partition,
+                           account=args.account, dry_run=args.dry_run, wait=args.wait, poll_s=args.poll,
+                           collect_only=args.collect_only, measure_time=args.measure_time)

@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
-from analysis.stats.design import design_from_study
-from analysis.study.definition import load_study
+from analysis.stats.design import write_design
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,10 +12,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    d = design_from_study(load_study(args.study))
-    if args.out:
-        d.to_csv(args.out, index=False)
-        print(f"wrote {args.out} ({len(d)} runs)", file=sys.stderr)
-    else:
-        d.to_csv(sys.stdout, index=False)
+    write_design(args.study, args.out)
     return 0

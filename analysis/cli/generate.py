@@ -5,10 +5,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 
-from analysis.errors import InputError
-from analysis.stats.datagen import KINDS, generate
+from analysis.stats.datagen import KINDS, write_generated
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,15 +26,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        extra = tuple(float(a) for a in args.extra_axial.split(",") if a.strip())
-    except ValueError:
-        raise InputError(f"--extra-axial {args.extra_axial!r}: expected numbers such as 0.5") from None
-    df, inj = generate(args.k, args.kind, args.factor, args.size, args.noise, args.seed, args.level,
-                       args.run, not args.no_shuffle, args.center, args.base, extra)
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    df.to_csv(args.out, index=False)
-    print(f"generate: {len(df)} runs, k={args.k}, injected {inj.kind} {':'.join(inj.factors)} size {inj.size:g}"
-          + (f" level {inj.level:g}" if inj.level is not None else "") + (f" run {inj.run}" if inj.run else "")
-          + f", noise {args.noise:g}; wrote {args.out}")
+    print(write_generated(args.out, args.k, args.kind, args.factor, args.size, args.noise, args.seed, args.level,
+                          args.run, not args.no_shuffle, args.center, args.base, args.extra_axial))
     return 0

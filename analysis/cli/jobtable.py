@@ -2,12 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
-from analysis.stats.design import design_from_study
-from analysis.study.jobtable import jobtable_rows, read_jobtable, write_jobtable
-from analysis.study.definition import load_study
+from analysis.stats.design import write_design_jobtable
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -18,10 +14,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    study = load_study(args.study)
-    rows = jobtable_rows(study, design_from_study(study), preset=args.preset, threads=args.threads,
-                         study_ref=os.path.relpath(study.directory))
-    write_jobtable(args.out, rows)
-    read_jobtable(args.out)  # the written table must pass the strict reader
-    print(f"wrote {args.out} ({len(rows)} jobs, preset {args.preset!r})", file=sys.stderr)
+    write_design_jobtable(args.study, args.out, args.preset, args.threads)
     return 0

@@ -3,14 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import time
 
-from analysis.results import residual_loop as mr
-from analysis.study.run_files import json_safe, REPORT_DIGITS
-from analysis.study.run_files import write_text_atomic
-from analysis.study.definition import load_study
+from analysis.results.residual_loop import write_loop
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,35 +16,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    study = load_study(args.study)
-    keys = study.factor_keys
-    if args.factor not in keys:
-        from analysis.errors import InputError
-        raise InputError(f"--factor {args.factor!r}: not a coded factor of {study.path} ({', '.join(keys)})")
-    df = mr.residual_frame(args.study, [args.before, args.after])
-    target = float(study.experiment["dynamic_angle_deg"])
-    res = {"made": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "study": study.name, "target_deg": target,
-           "residual_definition": "YADE phi - EDEM phi (Table 2), deg",
-           "regression_before": mr.regress_residual(df, args.before, keys),
-           "compare": mr.compare(df, args.before, args.after, target, keys),
-           "transfer_vs_experiment": mr.transfer_vs_experiment(args.study, args.before, args.after, target),
-           "surfaces": mr.surfaces(args.study, args.before, args.after),
-           "runs": df.dropna(subset=[f"phi_{args.before}", f"phi_{args.after}"], how="all").to_dict("records")}
-    out = args.out or os.path.join(study.directory, "report", "model_loop", args.after)
-    os.makedirs(out, exist_ok=True)
-    path, md = os.path.join(out, "loop.json"), os.path.join(out, "loop.md")
-    safe = json_safe(res, REPORT_DIGITS)
-    write_text_atomic(path, json.dumps(safe, indent=1) + "\n")
-    fig = mr.residual_figure(df, [args.before, args.after], args.factor, os.path.join(out, "residual.png"))
-    write_text_atomic(md, mr.loop_markdown(safe, df))
-    c = res["compare"]
-    print(f"loop: runs {c['runs']}: RMSE vs EDEM {c['before']['rmse']:.2f} ({args.before}) -> "
-          f"{c['after']['rmse']:.2f} deg ({args.after}); change {c['change_after_minus_before']['mean']:+.2f} deg")
-    if "centre_vs_experiment" in c:
-        e = c["centre_vs_experiment"]
-        print(f"loop: centre point vs experiment {target:g}: {e['before_deg']:.2f} -> {e['after_deg']:.2f} deg")
-    for t in (res["transfer_vs_experiment"] or {}).get("sets", []):
-        print(f"loop: EDEM's calibrated set {t['set']} vs experiment {target:g}: {t['before_deg']:.2f} -> "
-              f"{t['after_deg']:.2f} deg")
-    print(f"loop: wrote {path}, {md} and {fig}")
+    print(write_loop(args.study, args.before, args.after, args.factor, args.out))
     return 0

@@ -311,3 +311,45 @@ def loop_markdown(res: dict, df: pd.DataFrame) -> str:
     if res.get("surfaces"):
         lines += surfaces_markdown(res["surfaces"])
     return "\n".join(lines) + "\n"
+
+
+def write_loop(study_dir: str, before: str = "paper", after: str = "paper_lever", factor: str = "x4",
+               out: str | None = None) -> str:
+    """``python3 -m analysis loop``: the residual against EDEM and the experiment of ``before`` and ``after``,
+    written as ``loop.json``, ``loop.md`` and ``residual.png`` (``factor`` on its residual panel) into ``out``
+    (default ``STUDY/report/model_loop/<after>``); the lines to print."""
+    import json
+    import os
+    import time
+    from analysis.study.run_files import REPORT_DIGITS, json_safe, write_text_atomic
+    study = load_study(study_dir)
+    keys = study.factor_keys
+    if factor not in keys:
+        raise InputError(f"--factor {factor!r}: not a coded factor of {study.path} ({', '.join(keys)})")
+    df = residual_frame(study_dir, [before, after])
+    target = float(study.experiment["dynamic_angle_deg"])
+    res = {"made": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "study": study.name, "target_deg": target,
+           "residual_definition": "YADE phi - EDEM phi (Table 2), deg",
+           "regression_before": regress_residual(df, before, keys),
+           "compare": compare(df, before, after, target, keys),
+           "transfer_vs_experiment": transfer_vs_experiment(study_dir, before, after, target),
+           "surfaces": surfaces(study_dir, before, after),
+           "runs": df.dropna(subset=[f"phi_{before}", f"phi_{after}"], how="all").to_dict("records")}
+    out = out or os.path.join(study.directory, "report", "model_loop", after)
+    os.makedirs(out, exist_ok=True)
+    path, md = os.path.join(out, "loop.json"), os.path.join(out, "loop.md")
+    safe = json_safe(res, REPORT_DIGITS)
+    write_text_atomic(path, json.dumps(safe, indent=1) + "\n")
+    fig = residual_figure(df, [before, after], factor, os.path.join(out, "residual.png"))
+    write_text_atomic(md, loop_markdown(safe, df))
+    c = res["compare"]
+    lines = [f"loop: runs {c['runs']}: RMSE vs EDEM {c['before']['rmse']:.2f} ({before}) -> "
+             f"{c['after']['rmse']:.2f} deg ({after}); change {c['change_after_minus_before']['mean']:+.2f} deg"]
+    if "centre_vs_experiment" in c:
+        e = c["centre_vs_experiment"]
+        lines.append(f"loop: centre point vs experiment {target:g}: {e['before_deg']:.2f} -> {e['after_deg']:.2f} deg")
+    for t in (res["transfer_vs_experiment"] or {}).get("sets", []):
+        lines.append(f"loop: EDEM's calibrated set {t['set']} vs experiment {target:g}: {t['before_deg']:.2f} -> "
+                     f"{t['after_deg']:.2f} deg")
+    lines.append(f"loop: wrote {path}, {md} and {fig}")
+    return "\n".join(lines)

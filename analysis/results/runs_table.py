@@ -264,3 +264,13 @@ def replicate_means(conf: pd.DataFrame) -> pd.DataFrame:
                      "phi_se_runs": float(np.sqrt(np.sum(run_se ** 2)) / len(phi)),
                      "run_se_mean": float(run_se.mean())})
     return pd.DataFrame(rows, columns=cols)
+
+
+def collect_csv(study_dir: str | Path, preset: str, out: str | Path | None = None) -> str:
+    """``python3 -m analysis collect``: the finished runs of ``preset`` written as one CSV (default
+    ``STUDY/results/PRESET/results.csv``); the line that says what was written."""
+    df = collect(study_dir, preset)
+    out = out or default_results_path(study_dir, preset)
+    write_results(df, out)
+    counts = df["status"].value_counts()
+    return f"wrote {out}: {len(df)} runs (" + ", ".join(f"{s} {int(counts.get(s, 0))}" for s in STATUSES) + ")"

@@ -379,3 +379,34 @@ def _repo_root(study: Study) -> Path:
         if (q / ".git").exists():
             return q
     return p.parent.parent
+
+
+def calibrate_command(data: str | None = None, preset: str | None = None, oracle: str | None = None,
+                      study_dir: str | None = None, out_dir: str | None = None, budget: int | None = None,
+                      batch: int = 2, jobs: int | None = None, threads: int = 1, scheduler: str = "local",
+                      poll_s: float = 30.0, seed: int = 0, **surface) -> int:
+    """``python3 -m analysis calibrate``, one of three modes: ``oracle`` (the sequential loop on an analytic
+    function, needs ``study_dir`` and ``out_dir``), ``preset`` (the loop on YADE runs, ``make calibrate``) or
+    ``data`` (invert the surface fitted to a CSV: analysis.stats.calibration.calibrate_csv, with the keyword
+    arguments ``surface``). 0 when confirmed (``data``: always), else 1."""
+    from analysis.stats.calibration import calibrate_csv
+    modes = [m for m, v in (("data", data), ("preset", preset), ("oracle", oracle)) if v]
+    if len(modes) != 1:
+        raise InputError("calibrate: give exactly one of --data CSV, --preset NAME, --oracle MODULE:FUNCTION")
+    if oracle:
+        if not study_dir or not out_dir:
+            raise InputError("calibrate --oracle: needs --study DIR and --out DIR")
+        res = calibrate_with_oracle(study_dir, oracle, out_dir, budget=40 if budget is None else budget,
+                                    batch=batch, seed=seed)
+        return 0 if res["stopped"] == "confirmed" else 1
+    if preset:
+        if not study_dir:
+            raise InputError("calibrate --preset: needs --study DIR")
+        if scheduler != "local":
+            raise InputError(f"calibrate --scheduler {scheduler!r}: the sequential calibration runs locally "
+                             "only (SLURM arrays: not yet)")
+        stop = calibrate_preset(study_dir, preset, budget=16 if budget is None else budget, batch=batch, jobs=jobs,
+                                threads=threads, poll_s=poll_s)
+        return 0 if stop == "confirmed" else 1
+    print(calibrate_csv(data, seed=seed, study_dir=study_dir, **surface))
+    return 0

@@ -256,3 +256,12 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     if report:
         print(f"[confirm] report: {document.write_report(study_dir, preset)}", file=out, flush=True)
     return 1 if failed else 0
+
+
+def confirm_command(study_dir: str, preset: str, refine: int | None = None, source: str = "preset", **run) -> int:
+    """``python3 -m analysis confirm``: with ``refine`` K, add to the plan a set refined from set K and run nothing
+    (:func:`refine_plan`), else run the sets (:func:`run_confirmations` with the keyword arguments ``run``)."""
+    if refine is not None:
+        refine_plan(study_dir, preset, refine, source=source)
+        return 0
+    return run_confirmations(study_dir, preset, source=source, **run)

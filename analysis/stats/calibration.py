@@ -190,3 +190,36 @@ def refine(fit: Fit, x: Sequence[float], measured_deg: float, target: float, bou
     out["offset"] = offset
     out["expected"] = out["pred"] + offset
     return out
+
+
+def calibrate_csv(data: str, target: float = 52.6, region: str | float = "alpha", n_starts: int = 100, seed: int = 0,
+                  check_runs: str | None = None, study_dir: str | None = None, response: str = "phi",
+                  exclude: str | None = None, alpha: float = 0.1, hierarchical: bool = False,
+                  json_path: str | None = None) -> str:
+    """``python3 -m analysis calibrate --data CSV``: fit the CSV (response_surface.fit_csv), invert the surface
+    for ``target``, checked at the runs ``check_runs`` names that the data holds; physical values from the study
+    (``study_dir``, default the CSV's folder when it holds a study.toml). Writes the candidates to ``json_path``
+    (None: not written); the text to print."""
+    import json
+    import os
+
+    from analysis.stats.intervals import parse_runs
+    from analysis.stats.response_surface import fit_csv
+    from analysis.study.definition import load_study
+    if n_starts < 1:
+        raise InputError(f"--starts {n_starts}: must be >= 1")
+    fit, df = fit_csv(data, response, exclude, alpha, hierarchical)
+    where = study_dir or os.path.dirname(os.path.abspath(data))
+    study = load_study(where) if study_dir or os.path.isfile(os.path.join(where, "study.toml")) else None
+    checks = [r for r in parse_runs(check_runs, df, "--check-runs") if r in set(df["run"])] \
+        if "run" in df.columns else []
+    cal = calibrate(fit, target, region, n_starts, seed, check_runs=checks, study=study)
+    names = {f.key: f.name for f in study.factors} if study else None
+    if json_path:
+        out = {"target": cal.target, "bound": cal.bound, "level": cal.level, "reachable": cal.reachable,
+               "fit": fit.to_dict(), "nearest": cal.nearest.to_dict("records"),
+               "narrowest": cal.narrowest.head(20).to_dict("records"),
+               "checks": cal.checks.to_dict("records")}
+        with open(json_path, "w", encoding="utf-8") as fh:
+            json.dump(out, fh, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+    return f"surface: {len(fit.terms) - 1} terms, n = {fit.n}, R2 = {fit.r2:.3f}\n" + summary_text(cal, names=names)

@@ -172,3 +172,22 @@ def generate(k: int, kind: str = "none", factor: str | None = None, size: float 
     out["phi"] = np.round(phi, 4)
     out["order"] = df["order"].to_numpy(int)
     return out, inj
+
+
+def write_generated(out: str, k: int, kind: str = "none", factor: str | None = None, size: float = 0.0,
+                    noise: float = 1.0, seed: int = 0, level: float | None = None, run: int | None = None,
+                    shuffle: bool = True, n_center: int | None = None, base: str = "random",
+                    extra_axial: str = "") -> str:
+    """``python3 -m analysis generate``: :func:`generate` written as CSV to ``out`` (``extra_axial``: further
+    axial distances as text, e.g. '0.5'); the line that says what was drawn."""
+    import os
+    try:
+        extra = tuple(float(a) for a in extra_axial.split(",") if a.strip())
+    except ValueError:
+        raise InputError(f"--extra-axial {extra_axial!r}: expected numbers such as 0.5") from None
+    df, inj = generate(k, kind, factor, size, noise, seed, level, run, shuffle, n_center, base, extra)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    df.to_csv(out, index=False)
+    return (f"generate: {len(df)} runs, k={k}, injected {inj.kind} {':'.join(inj.factors)} size {inj.size:g}"
+            + (f" level {inj.level:g}" if inj.level is not None else "") + (f" run {inj.run}" if inj.run else "")
+            + f", noise {noise:g}; wrote {out}")

@@ -325,3 +325,44 @@ def read_runs_csv(path: str, response: str = "phi", missing_response: bool = Fal
         if len(dup):
             raise InputError(f"{path}: column 'run': duplicate run id {int(dup.iloc[0])}")
     return df
+
+
+def parse_terms(text: str | None) -> list[str] | None:
+    """'x1,x2,x1^2,x1:x2' -> list of term names (None when not given)."""
+    if not text:
+        return None
+    return [t for t in text.replace(" ", "").split(",") if t]
+
+
+def fit_csv(data: str, response: str = "phi", exclude: str | None = None, alpha: float = 0.1,
+            hierarchical: bool = False, terms: str | None = None, eliminate: bool = True) -> tuple[Fit, pd.DataFrame]:
+    """Read a runs CSV and fit it (``python3 -m analysis fit``): the runs ``exclude`` names ('21', '1,2,21', '*'
+    for the inconsistent ones) left out, from ``terms`` (default the full quadratic) by backward elimination at
+    ``alpha`` unless not ``eliminate``; (fit, the whole table)."""
+    from analysis.stats.intervals import parse_runs
+    if not 0 < alpha < 1:
+        raise InputError(f"--alpha {alpha!r}: must be in (0, 1)")
+    df = read_runs_csv(data, response, missing_response=True)
+    excluded = parse_runs(exclude, df)
+    sub = select_runs(df, excluded)
+    require_response(sub, response, data)
+    factors = factor_columns(df)
+    start = parse_terms(terms) or quadratic_terms(factors)
+    try:
+        kept = backward_eliminate(sub, start, response, alpha, hierarchical) if eliminate else start
+        fit = fit_terms(sub, kept, response, factors=factors, excluded=excluded)
+    except InputError as exc:
+        raise InputError(f"{data}: {exc} [{len(sub)} runs used]") from None
+    return fit, df
+
+
+def fit_text(fit: Fit) -> str:
+    """The fit as ``python3 -m analysis fit`` prints it: the terms with coefficients and p, then the errors."""
+    lines = [f"{fit.response} ~ {len(fit.terms) - 1} terms, n = {fit.n} runs"
+             + (f" (excluded {','.join(map(str, fit.excluded))})" if fit.excluded else ""),
+             f"{'term':<10} {'coef':>10} {'p':>10}"]
+    lines += [f"{t:<10} {c:>10.4f} {fit.pvalues[t]:>10.3g}" for t, c in fit.terms.items()]
+    lof = "-" if fit.lack_of_fit_p is None else f"{fit.lack_of_fit_p:.3g}"
+    lines.append(f"R2 {fit.r2:.4f}  adj R2 {fit.r2_adj:.4f}  pred R2 {fit.r2_pred:.4f}  lack-of-fit p {lof}")
+    lines.append(f"RMSE {fit.rmse:.3f}  LOO RMSE {fit.loo_rmse:.3f}  max |resid| {fit.max_abs:.3f}")
+    return "\n".join(lines)

@@ -195,16 +195,22 @@ def _factor(src: str, key: str, tab: Any, coded_levels: tuple[float, ...]) -> Fa
     return f
 
 
+def _section(where: str, table: Any, allowed: dict) -> str:
+    """An optional section ``where`` (e.g. 'study.toml: [paper]') must be a table of ``allowed``'s keys; ``where``."""
+    if not isinstance(table, dict):
+        raise InputError(f"{where} must be a table")
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(allowed)})")
+    return where
+
+
 PAPER_DEFAULTS: dict[str, list] = {"removed_runs": [], "best_runs": [], "dominant_factors": []}
 
 
 def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, list]:
     """[paper]: removed_runs and best_runs (lists of run ids >= 1), dominant_factors (factor keys)."""
-    if not isinstance(table, dict):
-        raise InputError(f"{src}: [paper] must be a table")
-    unknown = [k for k in table if k not in PAPER_DEFAULTS]
-    if unknown:
-        raise InputError(f"{src}: [paper] unknown key '{unknown[0]}' (allowed: {', '.join(PAPER_DEFAULTS)})")
+    _section(f"{src}: [paper]", table, PAPER_DEFAULTS)
     out = {k: table.get(k, list(v)) for k, v in PAPER_DEFAULTS.items()}
     for k in ("removed_runs", "best_runs"):
         v = out[k]
@@ -234,12 +240,7 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
     """[calibration]: validated, with defaults filled in; {} when the study has no such section."""
     if table is None:
         return {}
-    where = f"{src}: [calibration]"
-    if not isinstance(table, dict):
-        raise InputError(f"{where} must be a table")
-    unknown = [k for k in table if k not in CALIBRATION_DEFAULTS]
-    if unknown:
-        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(CALIBRATION_DEFAULTS)})")
+    where = _section(f"{src}: [calibration]", table, CALIBRATION_DEFAULTS)
     out = {k: table.get(k, v) for k, v in CALIBRATION_DEFAULTS.items()}
     free = out["free"]
     if not isinstance(free, list) or len(free) != 2 or len(set(free)) != 2 or any(f not in factor_keys for f in free):
@@ -276,12 +277,7 @@ def _clump_section(src: str, table: Any) -> dict[str, Any]:
     """[clump]: numbers in their ranges, strings not empty; {} when the study has no such section."""
     if table is None:
         return {}
-    where = f"{src}: [clump]"
-    if not isinstance(table, dict):
-        raise InputError(f"{where} must be a table")
-    unknown = [k for k in table if k not in CLUMP_KEYS]
-    if unknown:
-        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(CLUMP_KEYS)})")
+    where = _section(f"{src}: [clump]", table, CLUMP_KEYS)
     out: dict[str, Any] = {}
     for k, v in table.items():
         rng = CLUMP_KEYS[k]

@@ -192,7 +192,7 @@ def refine(fit: Fit, x: Sequence[float], measured_deg: float, target: float, bou
     return out
 
 
-def calibrate_csv(data: str, target: float = 52.6, region: str | float = "alpha", n_starts: int = 100, seed: int = 0,
+def calibrate_csv(data: str, target: float, region: str | float = "alpha", n_starts: int = 100, seed: int = 0,
                   check_runs: str | None = None, study_dir: str | None = None, response: str = "phi",
                   exclude: str | None = None, alpha: float = 0.1, hierarchical: bool = False,
                   json_path: str | None = None) -> str:

@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "screen")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -117,6 +117,8 @@ class Study:
     paper: dict[str, Any] = field(default_factory=lambda: dict(PAPER_DEFAULTS))
     # [calibration]: the sequential calibration's free factors and its confirmation standard (CALIBRATION_DEFAULTS)
     calibration: dict[str, Any] = field(default_factory=dict)
+    # [clump]: the clump template's shape and what it records (CLUMP_KEYS; analysis.model.clump_template)
+    clump: dict[str, Any] = field(default_factory=dict)
     # [screen]: the loop's screening of candidate model variants at decisive design points (SCREEN_DEFAULTS)
     screen: dict[str, Any] = field(default_factory=dict)
 
@@ -195,16 +197,22 @@ def _factor(src: str, key: str, tab: Any, coded_levels: tuple[float, ...]) -> Fa
     return f
 
 
+def _section(where: str, table: Any, allowed: dict) -> str:
+    """An optional section ``where`` (e.g. 'study.toml: [paper]') must be a table of ``allowed``'s keys; ``where``."""
+    if not isinstance(table, dict):
+        raise InputError(f"{where} must be a table")
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(allowed)})")
+    return where
+
+
 PAPER_DEFAULTS: dict[str, list] = {"removed_runs": [], "best_runs": [], "dominant_factors": []}
 
 
 def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, list]:
     """[paper]: removed_runs and best_runs (lists of run ids >= 1), dominant_factors (factor keys)."""
-    if not isinstance(table, dict):
-        raise InputError(f"{src}: [paper] must be a table")
-    unknown = [k for k in table if k not in PAPER_DEFAULTS]
-    if unknown:
-        raise InputError(f"{src}: [paper] unknown key '{unknown[0]}' (allowed: {', '.join(PAPER_DEFAULTS)})")
+    _section(f"{src}: [paper]", table, PAPER_DEFAULTS)
     out = {k: table.get(k, list(v)) for k, v in PAPER_DEFAULTS.items()}
     for k in ("removed_runs", "best_runs"):
         v = out[k]
@@ -234,12 +242,7 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
     """[calibration]: validated, with defaults filled in; {} when the study has no such section."""
     if table is None:
         return {}
-    where = f"{src}: [calibration]"
-    if not isinstance(table, dict):
-        raise InputError(f"{where} must be a table")
-    unknown = [k for k in table if k not in CALIBRATION_DEFAULTS]
-    if unknown:
-        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(CALIBRATION_DEFAULTS)})")
+    where = _section(f"{src}: [calibration]", table, CALIBRATION_DEFAULTS)
     out = {k: table.get(k, v) for k, v in CALIBRATION_DEFAULTS.items()}
     free = out["free"]
     if not isinstance(free, list) or len(free) != 2 or len(set(free)) != 2 or any(f not in factor_keys for f in free):
@@ -254,6 +257,42 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
         v = out[k]
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 20:
             raise InputError(f"{where} {k} = {v!r} must be an integer in 1..20")
+    return out
+
+
+# [clump] key -> (lowest, highest) for a number, None for a string; all optional here, the shape's four are
+# required by the clump template (python3 -m analysis clump)
+CLUMP_KEYS: dict[str, tuple[float, float] | None] = {
+    "taper": (0.0, 1.9),                 # -: half-width +-taper/2 from the narrow to the broad end
+    "bend_per_r": (0.0, 1.0),            # 1/r: curvature of the centre line
+    "jitter_over_r": (0.0, 0.5),         # r: std of each centre's fixed-seed displacement
+    "width_over_thickness": (1.0, 10.0), # -: how flat the body is
+    "sphericity_sd": (0.0, 1.0),         # -: the measured sphericity's spread, drawn on the template's figure
+    "label": None,                       # what the particle is, for the figure's title (default: the study name)
+    "about": None,                       # the template's first line
+    "note": None,                        # a remark on the source, recorded in the template
+    "measured_diameter_key": None,       # record [material] particle_diameter in the template under this key
+}
+
+
+def _clump_section(src: str, table: Any) -> dict[str, Any]:
+    """[clump]: numbers in their ranges, strings not empty; {} when the study has no such section."""
+    if table is None:
+        return {}
+    where = _section(f"{src}: [clump]", table, CLUMP_KEYS)
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        rng = CLUMP_KEYS[k]
+        if rng is None:
+            if not isinstance(v, str) or not v.strip():
+                raise InputError(f"{where} {k} = {v!r} must be a non-empty string")
+            out[k] = v
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not rng[0] <= float(v) <= rng[1]:
+            raise InputError(f"{where} {k} = {v!r} must be a number in [{rng[0]:g}, {rng[1]:g}]")
+        out[k] = float(v)
+    if "measured_diameter_key" in out and not NAME_RE.match(out["measured_diameter_key"]):
+        raise InputError(f"{where} measured_diameter_key = {out['measured_diameter_key']!r} is not an identifier")
     return out
 
 
@@ -272,12 +311,7 @@ def _screen_section(src: str, table: Any, factor_keys: list[str], presets: dict)
     """[screen]: validated, with defaults filled in; {} when the study has no such section."""
     if table is None:
         return {}
-    where = f"{src}: [screen]"
-    if not isinstance(table, dict):
-        raise InputError(f"{where} must be a table")
-    unknown = [k for k in table if k not in SCREEN_DEFAULTS]
-    if unknown:
-        raise InputError(f"{where} unknown key '{unknown[0]}' (allowed: {', '.join(SCREEN_DEFAULTS)})")
+    where = _section(f"{src}: [screen]", table, SCREEN_DEFAULTS)
     out = {k: table.get(k, v) for k, v in SCREEN_DEFAULTS.items()}
     if not isinstance(out["baseline"], str) or out["baseline"] not in presets:
         raise InputError(f"{where} baseline = {out['baseline']!r} must name a preset of the study "
@@ -382,9 +416,10 @@ def load_study(path: str | Path) -> Study:
     study = sec["study"]
     paper = _paper_section(src, data.get("paper", {}), [f.key for f in factors])
     calibration = _calibration_section(src, data.get("calibration"), [f.key for f in factors])
+    clump = _clump_section(src, data.get("clump"))
     screen = _screen_section(src, data.get("screen"), [f.key for f in factors], presets)
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration, screen=screen)
+                 calibration=calibration, clump=clump, screen=screen)

@@ -82,6 +82,10 @@ def write(tmp_path, text):
     ('worst = 2 ', 'worst = -1 ', "[screen] worst = -1 must be an integer in 0..10"),
     ('centre = true', 'centre = 1', "[screen] centre = 1 must be true or false"),
     ('min_gain_deg = 1.0', 'min_gain = 1.0', "[screen] unknown key 'min_gain'"),
+    ('taper = 0.5', 'taper = 2.5', "[clump] taper = 2.5 must be a number in [0, 1.9]"),
+    ('jitter_over_r = 0.05', 'jiter_over_r = 0.05', "[clump] unknown key 'jiter_over_r'"),
+    ('label = "acerola"', 'label = ""', "[clump] label = '' must be a non-empty string"),
+    ('measured_diameter_key = "paper_pycnometer_d_p"', 'measured_diameter_key = "d p"', "is not an identifier"),
 ])
 def test_validation_errors(tmp_path, old, new, msg):
     assert old in TOML, old

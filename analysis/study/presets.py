@@ -26,12 +26,12 @@ DEFAULTS: dict[str, object] = {
                                          # distance of the clump surface from its centre of mass (EDEM's R_i)
     "rolling_model": "relative",         # 'relative': YADE's rolling spring on the relative rotation, capped at
                                          # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
-                                         # rotation, R_i per contact (contact_model.apply_object_rolling_torques)
-    "object_rolling_every": 10,          # 'object': steps between updates of the (held) torques
-    "object_rolling_demand_every": None, # 'object': None = Eq. 7's demand recomputed at every update (the
-                                         # reference engine); K = torques applied every step (needs
-                                         # object_rolling_every = 1), demand from the contacts every K steps
-                                         # (contact_model.ObjectRolling: the same physics at a tenth of the cost)
+                                         # rotation, R_i per contact (contact_model.ObjectRolling)
+    "object_rolling_hold": 10,           # 'object': steps a computed torque is held (the engine's PyRunner period;
+                                         # 1 = a fresh torque every step)
+    "object_rolling_demand": 10,         # 'object': steps between recomputations of Eq. 7's demand
+                                         # mu_r sum_c R_c |Fn_c| from the contacts (the walk, the cost); a multiple
+                                         # of object_rolling_hold (= hold: recomputed with every torque)
     "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
     "fill_max_failures": 3000,           # consecutive rejected tries that end a round
     "fill_settle_time": 0.08,            # s of settling between rounds
@@ -52,6 +52,18 @@ DEFAULTS: dict[str, object] = {
     "max_overlap_fraction": 0.25,        # of the sphere radius
     "slip_ratio": 0.5,                   # wall-layer rotation below this fraction of the drum's = slip
 }
+# Keys of the settings before issue 27 (one rolling engine): no longer given in study.toml, but still written into
+# the resolved settings, derived from the two intervals above, so that a run recorded with them compares key by
+# key (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
+# object_rolling_demand_every = None when the demand is recomputed with every torque (demand = hold), else the demand.
+RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}
+
+
+def recorded_rolling_keys(hold: int, demand: int) -> dict:
+    """The pre-issue-27 record of the engine's intervals (RENAMED): what a run made before it holds."""
+    return {"object_rolling_every": hold, "object_rolling_demand_every": None if demand == hold else demand}
+
+
 POSITIVE = ("fill_rounds", "fill_max_failures", "fill_settle_time", "n_particles", "drum_diameter", "drum_length", "speed_rpm", "drum_segments", "dt_fraction",
             "sample_interval", "settle_speed", "settle_max_time", "spinup_max_time", "steady_window",
             "steady_tol_deg", "measure_min_time", "measure_max_time", "target_se_deg", "max_speed",
@@ -65,6 +77,10 @@ def preset_settings(study: Study, name: str) -> dict:
     if name not in study.presets:
         raise InputError(f"{study.path}: no preset '{name}' (have: {', '.join(sorted(study.presets)) or 'none'})")
     given = study.presets[name]
+    renamed = [k for k in given if k in RENAMED]
+    if renamed:
+        raise InputError(f"{src}: '{renamed[0]}' is now '{RENAMED[renamed[0]]}' (object_rolling_hold: steps a torque "
+                         f"is held; object_rolling_demand: steps between recomputations of the demand)")
     unknown = [k for k in given if k not in DEFAULTS]
     if unknown:
         raise InputError(f"{src}: unknown key '{unknown[0]}' (allowed: {', '.join(DEFAULTS)})")
@@ -98,16 +114,13 @@ def preset_settings(study: Study, name: str) -> dict:
         raise InputError(f"{src}: rolling_lever = {s['rolling_lever']!r} (allowed: 'sphere', 'particle')")
     if s["rolling_model"] not in ("relative", "object"):
         raise InputError(f"{src}: rolling_model = {s['rolling_model']!r} (allowed: 'relative', 'object')")
-    if isinstance(s["object_rolling_every"], bool) or not isinstance(s["object_rolling_every"], int) \
-            or s["object_rolling_every"] < 1:
-        raise InputError(f"{src}: object_rolling_every = {s['object_rolling_every']!r} must be an integer >= 1")
-    k = s["object_rolling_demand_every"]
-    if k is not None:
-        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-            raise InputError(f"{src}: object_rolling_demand_every = {k!r} must be an integer >= 1")
-        if s["object_rolling_every"] != 1:
-            raise InputError(f"{src}: object_rolling_demand_every needs object_rolling_every = 1 (the torques "
-                             f"are applied every step; it is {s['object_rolling_every']!r})")
+    for k in ("object_rolling_hold", "object_rolling_demand"):
+        if isinstance(s[k], bool) or not isinstance(s[k], int) or s[k] < 1:
+            raise InputError(f"{src}: {k} = {s[k]!r} must be an integer >= 1")
+    if s["object_rolling_demand"] % s["object_rolling_hold"]:
+        raise InputError(f"{src}: object_rolling_demand = {s['object_rolling_demand']!r} must be a multiple of "
+                         f"object_rolling_hold = {s['object_rolling_hold']!r} (the demand is recomputed when a "
+                         f"torque is)")
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
@@ -124,6 +137,7 @@ def preset_settings(study: Study, name: str) -> dict:
     s["drum_segments"] = int(s["drum_segments"])
     s["fill_rounds"] = int(s["fill_rounds"])
     s["fill_max_failures"] = int(s["fill_max_failures"])
+    s.update(recorded_rolling_keys(s["object_rolling_hold"], s["object_rolling_demand"]))
     return s
 
 

@@ -32,10 +32,13 @@ def _study_with(tmp_path, extra):
     ("restitution_convention = 'edem'", "allowed: 'exact', 'paper', 'yade'"),
     ("rolling_lever = 'centroid'", "allowed: 'sphere', 'particle'"),
     ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
-    ("object_rolling_every = 0", "object_rolling_every = 0 must be an integer >= 1"),
+    ("object_rolling_hold = 0", "object_rolling_hold = 0 must be an integer >= 1"),
     ("rolling_model = 'object'\nrolling_lever = 'particle'", "each contact's own lever"),
-    ("object_rolling_demand_every = 0\nobject_rolling_every = 1", "object_rolling_demand_every = 0 must be an integer >= 1"),
-    ("object_rolling_demand_every = 10", "needs object_rolling_every = 1"),
+    ("object_rolling_demand = 0", "object_rolling_demand = 0 must be an integer >= 1"),
+    ("object_rolling_demand = 2.5", "object_rolling_demand = 2.5 must be an integer >= 1"),
+    ("object_rolling_hold = 3\nobject_rolling_demand = 10", "object_rolling_demand = 10 must be a multiple of object_rolling_hold = 3"),
+    ("object_rolling_every = 1", "'object_rolling_every' is now 'object_rolling_hold'"),
+    ("object_rolling_demand_every = 10", "'object_rolling_demand_every' is now 'object_rolling_demand'"),
     ("wall_friction = -0.1", "outside the allowed range"),
     ("colour = 3", "unknown key 'colour'"),
     ("sample_interval = 'fast'", "sample_interval = 'fast' must be a number"),
@@ -74,8 +77,29 @@ def test_template_checks(tmp_path):
 
 def test_the_corrected_model_preset_applies_eq7_every_step():
     s = preset_settings(load_study(STUDY), "paper_eq7")
-    assert (s["rolling_model"], s["object_rolling_every"], s["object_rolling_demand_every"]) == ("object", 1, 10)
-    assert preset_settings(load_study(STUDY), "paper_object_rolling")["object_rolling_demand_every"] is None
+    assert (s["rolling_model"], s["object_rolling_hold"], s["object_rolling_demand"]) == ("object", 1, 10)
+
+
+# (hold, demand) of each preset, and the keys its runs recorded before issue 27 (every, demand_every): unchanged,
+# so that no finished run is set aside as stale (pipeline._stale_reason compares the keys a run recorded)
+ROLLING = {"paper": (10, 10, 10, None), "paper_lever": (10, 10, 10, None), "smoke": (10, 10, 10, None),
+           "paper_object_rolling": (10, 10, 10, None), "paper_object_every_step": (1, 1, 1, None),
+           "paper_eq7": (1, 10, 1, 10), "paper_eq7_wall05": (1, 10, 1, 10)}
+
+
+@pytest.mark.parametrize("preset", sorted(ROLLING))
+def test_the_rolling_intervals_and_the_keys_runs_recorded_before_them(preset):
+    s = preset_settings(load_study(STUDY), preset)
+    assert (s["object_rolling_hold"], s["object_rolling_demand"], s["object_rolling_every"],
+            s["object_rolling_demand_every"]) == ROLLING[preset]
+
+
+def test_the_recorded_keys_follow_the_intervals(tmp_path):
+    """A preset's own hold and demand, recorded in the old keys too: a change of either changes what a finished
+    run is compared on."""
+    s = preset_settings(_study_with(tmp_path, "rolling_model = 'object'\nobject_rolling_hold = 5\n"
+                                              "object_rolling_demand = 20"), "bad")
+    assert (s["object_rolling_every"], s["object_rolling_demand_every"]) == (5, 20)
 
 
 def test_a_measure_time_fixes_the_measuring_window_and_nothing_else():

@@ -7,7 +7,9 @@ rolling_friction, interface_energy [J/m^2]. Mapping (measured numbers in docs/co
   clipped law rebounds with e; betas = paper_beta(e)), or 'yade' (YADE's en/es, Thornton 2013 fit);
 - cohesion: YADE's DMT-like constant adhesion 4 pi R* gamma_yade, gamma_yade = 3/8 gamma so the
   pull-off equals Eq. 12's 3/2 pi gamma R*;
-- rolling: YADE's rolling spring, capped at eta * Rmean * |Fn| with eta = mu_r (Eq. 7's constant torque);
+- rolling: YADE's rolling spring, capped at eta * Rmean * |Fn| with eta = mu_r (Eq. 7's constant torque); or
+  (rolling_model 'object') ``ObjectRolling``, Eq. 7 on each particle's own rotation, with YADE's spring off: the
+  engine's PyRunner from ``install_engine``, its state found again after a resume by ``ensure_engine``;
 - walls: Ig2_Facet_Sphere_ScGeom(hertzian=False) (facet reference radius 2r, so R* = 2r/3) with a
   compensating wall E_w, nu_w so that normal and tangential stiffness equal sphere-on-flat Hertz-Mindlin;
   ``patch_wall_contacts`` optionally corrects the wall rolling lever (1.5 r -> r) and wall adhesion;
@@ -19,10 +21,9 @@ from __future__ import annotations
 
 import gc
 import math
-import os
 
 from yade import (FrictMat, Vector3, Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop, MatchMaker,
-                  Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin, O, Sphere)
+                  Ip2_FrictMat_FrictMat_MindlinPhys, Law2_ScGeom_MindlinPhys_Mindlin, O, PyRunner, Sphere)
 
 from analysis.model import contact_params as cp
 from analysis.model.contact_params import paper_beta, yade_gamma_for_paper_energy, young_from_shear
@@ -156,74 +157,7 @@ def patch_wall_contacts(wall_ids, eta: float, wall_gamma_yade: float = 0.0) -> i
     return n
 
 
-def apply_object_rolling_torques(mu_r: float, dt: float, every: int = 1) -> int:
-    """Eq. 7 as the paper writes it (EDEM's constant directional torque): each particle gets
-    tau = -mu_r sum_c(R_c |Fn_c|) omega/|omega|, with R_c the contact point's distance from the particle's
-    centre of mass and omega the particle's *own* angular velocity (not the relative rotation YADE's Mindlin
-    law resists). Call between the InteractionLoop and NewtonIntegrator (a PyRunner with iterPeriod=every),
-    with YADE's rolling spring off (eta = krot = 0). every = 1: a one-step torque (O.forces.addT);
-    every = N > 1: a permanent torque (O.forces.setPermT) held for the next N steps, then recomputed (the Python
-    loop over the contacts is the cost). The torque is capped so that it cannot reverse the spin before the
-    next update (|tau| <= I_min |omega| / (every dt)), which also stops the chatter of a constant torque at
-    rest. Particles are clumps (or standalone spheres); walls get nothing. Returns the number of particles
-    torqued. SI units."""
-    acc: dict[int, float] = {}
-    if _PARTICLE_OF.get("n_bodies") != len(O.bodies):     # bodies added or another scene: bind it first
-        bind_particles()
-    of, pos = _PARTICLE_OF["of"], {}
-    for i in O.interactions.all(True):
-        cp, fn = i.geom.contactPoint, i.phys.normalForce.norm()
-        for bid in (i.id1, i.id2):
-            pid = of.get(bid)
-            if pid is None:        # a wall
-                continue
-            p = pos.get(pid)
-            if p is None:
-                p = pos[pid] = O.bodies[pid].state.pos
-            acc[pid] = acc.get(pid, 0.0) + (cp - p).norm() * fn
-    n = 0
-    held = _PERMANENT_TORQUES
-    for pid in [k for k in held if k not in acc]:      # contacts gone (or another scene): release the torque
-        held.discard(pid)
-        if pid < len(O.bodies) and O.bodies[pid] is not None:
-            O.forces.setPermT(pid, Vector3.Zero)
-    demanded = applied = 0.0
-    capped = 0
-    for pid, lever_force in acc.items():
-        st = O.bodies[pid].state
-        w = st.angVel.norm()
-        demand = mu_r * lever_force
-        tau = min(demand, min(st.inertia) * w / (every * dt)) if w > 0.0 else 0.0
-        torque = -tau * st.angVel / w if w > 0.0 else Vector3.Zero
-        if every == 1:
-            O.forces.addT(pid, torque)
-        else:
-            O.forces.setPermT(pid, torque)
-            held.add(pid)
-        n += int(w > 0.0)
-        demanded += demand
-        applied += tau
-        capped += int(tau < demand)
-    _record_update(len(acc), capped, demanded, applied)
-    return n
-
-
-# Running totals of apply_object_rolling_torques since the last take_object_rolling_stats(): calls, particle
-# updates, updates held at the cap, and the sums of Eq. 7's demanded and of the applied torque magnitude [N m].
-OBJECT_ROLLING_STATS: dict = {"calls": 0, "particles": 0, "capped": 0, "demanded_Nm": 0.0, "applied_Nm": 0.0}
-
-
-def take_object_rolling_stats() -> dict:
-    """The engine's running totals (OBJECT_ROLLING_STATS) since the last call, and reset them."""
-    out = dict(OBJECT_ROLLING_STATS)
-    for k in OBJECT_ROLLING_STATS:
-        OBJECT_ROLLING_STATS[k] = 0 if isinstance(OBJECT_ROLLING_STATS[k], int) else 0.0
-    return out
-
-
-_PERMANENT_TORQUES: set = set()     # bodies holding a permanent torque from apply_object_rolling_torques
-_PARTICLE_OF: dict = {}             # bind_particles(): {"n_bodies": len(O.bodies), "of": {sphere id: particle id}}
-
+# ---- Eq. 7 on each particle's own rotation: the object-rolling engine (rolling_model = "object") ----
 
 def _sphere_to_particle() -> dict[int, int]:
     """{sphere body id: its particle's id (the clump's, or the sphere's own)} of the current scene."""
@@ -231,67 +165,62 @@ def _sphere_to_particle() -> dict[int, int]:
             if b is not None and isinstance(b.shape, Sphere)}
 
 
-def _record_update(particles: int, capped: int, demanded: float, applied: float) -> None:
-    """Add one engine call to OBJECT_ROLLING_STATS (particles updated, held at the cap, torque sums [N m])."""
-    st = OBJECT_ROLLING_STATS
-    st["calls"] += 1
-    st["particles"] += particles
-    st["capped"] += capped
-    st["demanded_Nm"] += demanded
-    st["applied_Nm"] += applied
-
-
-def bind_particles() -> int:
-    """Record which particle (clump, or the sphere itself) each sphere body belongs to, for
-    apply_object_rolling_torques (3x faster in a 627-clump drum than body lookups per contact). That function
-    binds again whenever len(O.bodies) differs from the bound count; call this yourself only after replacing
-    the scene by one with the same number of bodies (O.load of another scene). Returns the spheres bound."""
-    of = _sphere_to_particle()
-    _PARTICLE_OF.clear()
-    _PARTICLE_OF.update(n_bodies=len(O.bodies), of=of)
-    _OBJECT_ROLLING.clear()             # ObjectRolling engines bind themselves again on their next call
-    return len(of)
-
-
 class ObjectRolling:
-    """Eq. 7 on each particle's own rotation (as apply_object_rolling_torques), split by cost: the demand
-    D_p = mu_r sum_c(R_c |Fn_c|) of each particle (the walk over the contacts, the expensive part) is
-    recomputed every ``demand_every`` calls; the torque -min(D_p, I_min |omega| / dt) omega/|omega| is applied
-    at every call (O.forces.addT: call it every step). The cap then only stops a spin within one step, and the
-    demand is at most ``demand_every`` steps old. SI units. Bound to the scene it first sees; binds again
-    when the number of bodies changes, the scene carries no tag of this binding (a scene made or saved
-    elsewhere), or the iteration went back (O.load of an earlier state in this process). After loading a
-    scene at the iteration last seen, call bind_particles() (which drops every engine's binding)."""
+    """Eq. 7 as the paper writes it (EDEM's constant directional torque), on each particle's *own* rotation
+    (not the relative rotation YADE's Mindlin law resists): tau_p = -min(D_p, C_p) omega_p/|omega_p|, with
+    the demand D_p = mu_r sum_c(R_c |Fn_c|) over the particle's contacts (R_c: the contact point's distance from
+    the particle's centre of mass) and the cap C_p = I_min |omega_p| / (hold dt), so that a torque cannot reverse
+    a spin before its next update (which also stops a particle at rest without chatter). Particles are clumps
+    or standalone spheres; walls get nothing. SI units. Run by the PyRunner of ``install_engine`` (iterPeriod =
+    hold, between the InteractionLoop and NewtonIntegrator), with YADE's rolling spring off (eta = krot = 0).
 
-    def __init__(self, mu_r: float, demand_every: int):
-        if demand_every < 1:
-            raise ValueError(f"demand_every {demand_every!r} must be >= 1")
-        self.mu_r, self.demand_every = float(mu_r), int(demand_every)
+    Two intervals [steps], the preset's object_rolling_hold and object_rolling_demand:
+    - ``hold``: a torque is computed from the particle's current spin every ``hold`` steps and acts for those
+      steps (hold = 1: O.forces.addT, one step; > 1: O.forces.setPermT, released when the particle has no demand);
+    - ``demand``: D_p is recomputed from the contacts every ``demand`` steps (a multiple of hold; the walk over the
+      interactions is the engine's cost); the torques in between use the last D_p.
+    hold = demand is the reference engine of preset paper_object_rolling (10) and paper_object_every_step (1);
+    hold 1, demand 10 is paper_eq7's. The demand is recomputed at the first call and every demand / hold calls.
+
+    Bound to one scene: the particle map, states and inertias of the scene O._sceneObj was, with len(O.bodies)
+    bodies, when it bound. Any other scene (O.load, O.reset) or another body count (bodies appended: YADE never
+    reuses ids) binds it again, and recomputes the demand; a new scene also restarts the demand schedule and
+    forgets the held torques (a saved scene does not hold them: see ``ensure_engine``). Erasing bodies without
+    appending any is not seen (an erased particle has no contact, hence no demand)."""
+
+    def __init__(self, mu_r: float, hold: int, demand: int):
+        if isinstance(hold, bool) or int(hold) != hold or hold < 1 \
+                or isinstance(demand, bool) or int(demand) != demand or demand < 1 or demand % hold:
+            raise ValueError(f"hold {hold!r} and demand {demand!r}: integers >= 1, demand a multiple of hold")
+        self.mu_r, self.hold, self.demand = float(mu_r), int(hold), int(demand)
         self.calls = 0
+        self.scene = None              # the scene bound to (O._sceneObj) and its body count then
         self.n_bodies = -1
-        self.last_iter = -1
-        self.items: list = []          # (particle id, its State, I_min [kg m^2], demand [N m]) per particle
+        self.held: set = set()         # particles holding a permanent torque (hold > 1)
+        self.items: list = []          # (particle id, its State, I_min [kg m^2], D_p [N m]) of each particle in demand
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
+
+    @property
+    def key(self) -> tuple:
+        return self.mu_r, self.hold, self.demand
+
+    def bound(self) -> bool:
+        """Whether the binding is of the current scene as it is now."""
+        return self.scene is not None and self.n_bodies == len(O.bodies) and self.scene == O._sceneObj
 
     def _bind(self) -> None:
+        scene = O._sceneObj
+        if self.scene is None or not self.scene == scene:     # another scene: its own schedule, nothing held
+            self.calls = 0
+            self.held = set()
         self.of = _sphere_to_particle()
         self.particles = sorted(set(self.of.values()))
         self.states = {p: O.bodies[p].state for p in self.particles}
         self.imin = {p: min(st.inertia) for p, st in self.states.items()}    # clumps' inertia does not change
-        self.n_bodies = len(O.bodies)
-        _BIND_COUNT[0] += 1
-        self.token = f"{os.getpid()}-{_BIND_COUNT[0]}"
-        O.tags["object_rolling_bound"] = self.token     # a scene loaded or made since carries another tag
+        self.scene, self.n_bodies = scene, len(O.bodies)
 
-    def _bound_to_this_scene(self) -> bool:
-        tags = O.tags
-        return (self.n_bodies == len(O.bodies) and O.iter >= self.last_iter
-                and "object_rolling_bound" in tags.keys() and tags["object_rolling_bound"] == self.token)
-
-    def update_demand(self) -> None:
-        """D_p for every particle from the current contacts (walls get nothing)."""
-        if not self._bound_to_this_scene():
-            self._bind()
-        self.last_iter = O.iter
+    def _update_demand(self) -> None:
+        """D_p for every particle from the current contacts: the one walk over the interactions."""
         states, get = self.states, self.of.get
         acc = dict.fromkeys(self.particles, 0.0)
         pos = {p: st.pos for p, st in states.items()}
@@ -315,13 +244,21 @@ class ObjectRolling:
         mu_r, imin = self.mu_r, self.imin
         self.items = [(p, states[p], imin[p], mu_r * d) for p, d in acc.items() if d > 0.0]
 
-    def step(self, dt: float) -> int:
-        """Apply this step's torques (recomputing the demand first when due); returns the particles torqued."""
-        if self.calls % self.demand_every == 0 or not self._bound_to_this_scene():
-            self.update_demand()
+    def step(self, dt: float, apply: bool = True) -> int:
+        """One call (the PyRunner's, every ``hold`` steps): the demand first when due (or when the scene is not
+        the one bound), then each particle's torque; returns the particles torqued. ``apply=False``: the demand
+        only (the call counted in its schedule, no torque, nothing recorded)."""
+        if not self.bound():
+            self._bind()
+            self._update_demand()
+        elif self.calls % (self.demand // self.hold) == 0:
+            self._update_demand()
         self.calls += 1
-        self.last_iter = O.iter
-        add, inv_dt = O.forces.addT, 1.0 / dt
+        if not apply:
+            return 0
+        inv = 1.0 / (self.hold * dt)
+        permanent = self.hold > 1
+        put = O.forces.setPermT if permanent else O.forces.addT
         demanded = applied = 0.0
         capped = n = 0
         for p, st, imin, d in self.items:
@@ -329,28 +266,106 @@ class ObjectRolling:
             wn = w.norm()
             demanded += d
             if wn > 0.0:
-                tau = imin * wn * inv_dt
+                tau = imin * wn * inv
                 if tau < d:
                     capped += 1
                 else:
                     tau = d
-                add(p, w * (-tau / wn))
+                put(p, w * (-tau / wn))
                 applied += tau
                 n += 1
             else:
                 capped += 1
-        _record_update(len(self.items), capped, demanded, applied)
+                if permanent:                  # at rest: no torque held over the next steps
+                    put(p, Vector3.Zero)
+        if permanent:
+            held = {item[0] for item in self.items}
+            for p in self.held - held:         # no demand any more (contacts gone): release its torque
+                if p < len(O.bodies) and O.bodies[p] is not None:
+                    put(p, Vector3.Zero)
+            self.held = held
+        st = self.stats
+        st["calls"] += 1
+        st["particles"] += len(self.items)
+        st["capped"] += capped
+        st["demanded_Nm"] += demanded
+        st["applied_Nm"] += applied
         return n
 
+    def release(self) -> None:
+        """Take back the torques this engine holds in the scene it is bound to (when it is replaced)."""
+        if self.held and self.bound():
+            for p in self.held:
+                O.forces.setPermT(p, Vector3.Zero)
+        self.held = set()
 
-_OBJECT_ROLLING: dict = {}          # (mu_r, demand_every) -> ObjectRolling of this process
-_BIND_COUNT = [0]
+    def take_stats(self) -> dict:
+        """Totals since the last call, and reset them: calls, particle updates (particles in demand), updates held
+        at the cap, and the sums of Eq. 7's demanded and of the applied torque magnitude [N m]."""
+        out = dict(self.stats)
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
+        out["demanded_Nm"], out["applied_Nm"] = float(out["demanded_Nm"]), float(out["applied_Nm"])
+        return out
 
 
-def object_rolling_step(mu_r: float, dt: float, demand_every: int) -> int:
-    """PyRunner entry of ObjectRolling (iterPeriod = 1, between the InteractionLoop and NewtonIntegrator)."""
-    key = (float(mu_r), int(demand_every))
-    eng = _OBJECT_ROLLING.get(key)
-    if eng is None:
-        eng = _OBJECT_ROLLING[key] = ObjectRolling(mu_r, demand_every)
-    return eng.step(dt)
+STAT_KEYS = ("calls", "particles", "capped", "demanded_Nm", "applied_Nm")
+# The process's one object-rolling engine, found by the PyRunner's command and by engine_for: one at a time
+# (another set of values replaces it, after releasing its held torques).
+_ENGINE: list = [None]
+
+
+def _engine(mu_r: float, hold: int, demand: int) -> ObjectRolling:
+    eng = _ENGINE[0]
+    if eng is None or eng.key != (float(mu_r), int(hold), int(demand)):
+        if eng is not None:
+            eng.release()
+        eng = _ENGINE[0] = ObjectRolling(mu_r, hold, demand)
+    return eng
+
+
+def rolling_intervals(settings: dict) -> tuple[int, int]:
+    """(hold, demand) [steps] from a preset's settings (analysis.study.presets)."""
+    return int(settings["object_rolling_hold"]), int(settings["object_rolling_demand"])
+
+
+def engine_for(settings: dict, mu_r: float) -> ObjectRolling:
+    """The process's engine for these settings and mu_r (made if there is none of them yet; not bound here)."""
+    return _engine(mu_r, *rolling_intervals(settings))
+
+
+def rolling_command(settings: dict, mu_r: float) -> str:
+    """The PyRunner command that runs the engine of these settings (YADE runs it in the builtins' scope)."""
+    hold, demand = rolling_intervals(settings)
+    return f"import yade_scripts.contact_model as _cm; _cm.object_rolling_step({float(mu_r)!r}, {hold}, {demand})"
+
+
+def object_rolling_step(mu_r: float, hold: int, demand: int) -> int:
+    """The PyRunner's entry: one call of the engine of these values at the scene's time step."""
+    return _engine(mu_r, hold, demand).step(O.dt)
+
+
+def install_engine(settings: dict, mu_r: float) -> PyRunner:
+    """The engine's PyRunner (label 'object_rolling', iterPeriod = hold) in O.engines, right after the
+    InteractionLoop; a scene that has one already (a checkpoint) keeps it, with its command and period set from
+    these settings (its schedule, iterLast, is the scene's). Returns it."""
+    command, hold = rolling_command(settings, mu_r), rolling_intervals(settings)[0]
+    for e in O.engines:
+        if isinstance(e, PyRunner) and e.label == "object_rolling":
+            e.command, e.iterPeriod = command, hold
+            return e
+    runner = PyRunner(command=command, iterPeriod=hold, label="object_rolling")
+    engines = O.engines
+    at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
+    O.engines = engines[:at] + [runner] + engines[at:]
+    return runner
+
+
+def ensure_engine(settings: dict, mu_r: float) -> ObjectRolling:
+    """The engine of these settings bound to the current scene. Call it after loading a scene (a resume): an
+    engine meeting a scene binds to it and computes the demand, and with hold > 1 applies the held torques at
+    once (O.save does not keep YADE's permanent torques); that call counts in the demand schedule as the
+    PyRunner's would. Returns the engine."""
+    eng = engine_for(settings, mu_r)
+    if not eng.bound():
+        eng.step(O.dt, apply=eng.hold > 1)
+    return eng

@@ -13,7 +13,7 @@ import sys
 import time
 
 import numpy as np
-from yade import InteractionLoop, O, PyRunner
+from yade import O
 
 from analysis.model import angle as angle_mod
 from analysis.study import frames as frames_mod
@@ -112,13 +112,9 @@ class DrumRun:
             self.rolling_lever_factor = mean_surface_lever(spheres[:, :3], spheres[:, 3]) / self.radius
         return spheres
 
-    def _object_rolling_command(self) -> str:
-        pr, mu_r = self.preset, float(self.params["rolling_friction"])
-        if pr["object_rolling_demand_every"] is not None:      # every step, demand every K steps
-            return ("import yade_scripts.contact_model as _cm; "
-                    f"_cm.object_rolling_step({mu_r!r}, O.dt, {int(pr['object_rolling_demand_every'])})")
-        return ("import yade_scripts.contact_model as _cm; "
-                f"_cm.apply_object_rolling_torques({mu_r!r}, O.dt, {int(pr['object_rolling_every'])})")
+    def _object_mu_r(self) -> float:
+        """mu_r of the object-rolling engine (rolling_model 'object' takes rolling_lever 'sphere': no factor)."""
+        return float(self.params["rolling_friction"])
 
     def build(self) -> None:
         t_build = time.time()
@@ -140,10 +136,7 @@ class DrumRun:
         O.engines = scene.engines(p_roll, self.radius, self.mass * 9.81, verlet, pr["restitution_convention"],
                                   dt=O.dt, inertia=float(min(tpl["principal_inertia"])), frict_angle=matcher)
         if pr["rolling_model"] == "object":
-            at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
-            O.engines = O.engines[:at] + [PyRunner(
-                command=self._object_rolling_command(),
-                iterPeriod=int(pr["object_rolling_every"]), label="object_rolling")] + O.engines[at:]
+            contact_model.install_engine(pr, self._object_mu_r())
             print("drum: rolling model 'object': Eq. 7 on each particle's own rotation, R_i per contact", flush=True)
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)
@@ -219,9 +212,9 @@ class DrumRun:
         for row in self.state.rows:
             run_files.append_timeseries(self.work, row)
         frames_mod.drop_frames_after(self.work, O.iter)
-        contact_model.bind_particles()
-        if self.preset["rolling_model"] == "object":   # held torques are not part of the saved scene
-            exec(self._object_rolling_command(), {"O": O})
+        if self.preset["rolling_model"] == "object":   # the engine from the settings; held torques are not saved
+            contact_model.install_engine(self.preset, self._object_mu_r())
+            contact_model.ensure_engine(self.preset, self._object_mu_r())
         print(f"drum: resumed from {info['scene']} (t = {O.time:.3f} s, phase {self.state.phase}, "
               f"{len(self.state.rows)} samples kept)", flush=True)
         return True
@@ -304,7 +297,7 @@ class DrumRun:
         t1 = time.time()
         if self.preset["rolling_model"] == "object":
             tot = self.state.rolling_stats.setdefault(phase, {})
-            for k, v in contact_model.take_object_rolling_stats().items():
+            for k, v in contact_model.engine_for(self.preset, self._object_mu_r()).take_stats().items():
                 tot[k] = tot.get(k, 0) + v
         row = self.sample(phase)
         self.progress(phase, target_time)

@@ -38,7 +38,7 @@ MULTI_ROUND_FILL = TINY.replace("[presets.tinyrun]", "[presets.tinyfill]") + "fi
 OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'rolling_model = "object"\n'
 # the corrected model's engine (preset paper_eq7): torques every step, demand every 10 steps
 RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") + \
-    "object_rolling_every = 1\nobject_rolling_demand_every = 10\n"
+    "object_rolling_hold = 1\nobject_rolling_demand = 10\n"
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 
@@ -198,7 +198,7 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     # the engine's record of its cap: every step an update, applied <= demanded, the share capped a fraction
     rec = s["object_rolling"]["measure"]
     calls = sum(t["calls"] for t in s["object_rolling"].values())
-    assert abs(calls - s["steps"] / s["preset_settings"]["object_rolling_every"]) <= 2
+    assert abs(calls - s["steps"] / s["preset_settings"]["object_rolling_hold"]) <= 2
     assert 0 < rec["applied_Nm"] <= rec["demanded_Nm"] and 0 <= rec["share_capped"] <= 1
     assert rec["applied_over_demanded"] == pytest.approx(rec["applied_Nm"] / rec["demanded_Nm"])
 
@@ -253,7 +253,8 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     """SIGKILL during spin-up (a checkpoint after every sample: DRUM_CHECKPOINT_S=0), then the same job again:
     it loads the last checkpoint instead of starting over, keeps the samples before it, and finishes a valid
     run that says where it resumed; no checkpoint file is left in the published folder. Object rolling as the
-    corrected model applies it (ObjectRolling, bound again to the loaded scene) is the model used."""
+    corrected model applies it (hold 1, demand 10; the engine made again from the settings and bound to the loaded
+    scene, no command string executed) is the model used."""
     _, folder = tiny_run
     study = folder.parents[2]
     state = _kill_at_checkpoint(study, "tinyresume", "spinup", 0.03)

@@ -1,9 +1,10 @@
 """Eq. 7's demand against the object-rolling engine's cap, on a steady object-rolling drum bed (a YADE script).
 
-    yade_scripts/yade_job.py -x bench/object_rolling_cap.py STATE MU_R OUT.json [SAMPLES] [EVERY]
+    yade_scripts/yade_job.py -x bench/object_rolling_cap.py STATE MU_R OUT.json [SAMPLES] [EVERY] [DEMAND]
 
-STATE: a saved drum in steady rotation with ``rolling_model = "object"`` (its PyRunner names the hold
-interval). From it, SAMPLES times (default 20, each after 50 steps of the saved scene's own dynamics), per
+STATE: a saved drum in steady rotation with ``rolling_model = "object"`` (its PyRunner's period is the hold
+interval EVERY unless given; DEMAND, the steps between demand updates, defaults to EVERY: the engine of preset
+paper_object_rolling at 10). The scene then runs contact_model.ObjectRolling at (EVERY, DEMAND). From it, SAMPLES times (default 20, each after 50 steps of the saved scene's own dynamics), per
 particle in contact:
 - demand D = mu_r sum_c R_c |Fn_c| [N m] (R_c: contact point to the clump's centre of mass), split into
   particle-particle and wall contacts;
@@ -24,11 +25,12 @@ from analysis.model import angle as angle_mod
 state, mu_r, out_path = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 samples = int(sys.argv[4]) if len(sys.argv) > 4 else 20
 O.load(state)
-runner = next(e for e in O.engines if getattr(e, "label", "") == "object_rolling")
+runner = next((e for e in O.engines if getattr(e, "label", "") == "object_rolling"), None)
 every = int(sys.argv[5]) if len(sys.argv) > 5 else int(runner.iterPeriod)
+settings = {"object_rolling_hold": every, "object_rolling_demand": int(sys.argv[6]) if len(sys.argv) > 6 else every}
 import yade_scripts.contact_model as cm  # noqa: E402
-cm.bind_particles()
-exec(runner.command, {"O": O})            # held torques are not in the saved scene
+cm.install_engine(settings, mu_r)         # the saved runner runs the engine of these settings
+cm.ensure_engine(settings, mu_r)          # held torques are not in the saved scene: put back
 clumps = [b.id for b in O.bodies if b is not None and b.isClump]
 members = {c: list(O.bodies[c].shape.members.keys()) for c in clumps}
 d_p = 7.83e-3

@@ -1,34 +1,32 @@
-"""The split engine (ObjectRolling: demand every K steps) against the reference engine recomputed every step,
-from one steady object-rolling drum bed (a YADE script).
+"""The split setting of the object-rolling engine (demand every K = 10 steps, preset paper_eq7) against the engine
+recomputed every step (preset paper_object_every_step), from one steady object-rolling drum bed (a YADE script).
 
     yade_scripts/yade_job.py --threads=1 -x bench/object_rolling_split_check.py STATE MU_R OUT.json [STEPS]
 
-For each engine (reference every = 1; split K = 10) the state is reloaded and run STEPS steps; printed and
-written: the engines' applied and demanded torque summed over the steps, the share of updates at the cap,
-and the particles' mean spin and the bed's angular momentum about the drum axis at the end.
+For each setting (contact_model.ObjectRolling at hold 1 and demand 1, then demand 10) the state is reloaded and
+run STEPS steps; printed and written: the engine's applied and demanded torque summed over the steps, the share
+of updates at the cap, and the particles' mean spin and the bed's angular momentum about the drum axis at the end.
+(bench/object_rolling_split_check_run24.json was made before issue 27 by the two engines of then, the reference
+apply_object_rolling_torques at every step and the split ObjectRolling: their names are kept as its keys.)
 """
 import json
 import sys
 
 import numpy as np
-from yade import O, PyRunner, InteractionLoop
+from yade import O
 
 import yade_scripts.contact_model as cm
 
 state, mu_r, out_path = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 steps = int(sys.argv[4]) if len(sys.argv) > 4 else 400
 res = {"state": state, "mu_r": mu_r, "steps": steps}
-for name, command in (("reference_every1", f"_cm.apply_object_rolling_torques({mu_r}, O.dt, 1)"),
-                      ("split_k10", f"_cm.object_rolling_step({mu_r}, O.dt, 10)")):
+for name, demand in (("reference_every1", 1), ("split_k10", 10)):
+    settings = {"object_rolling_hold": 1, "object_rolling_demand": demand}
     O.load(state)
-    cm.bind_particles()
-    engines = [e for e in O.engines if getattr(e, "label", "") != "object_rolling"]
-    at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
-    O.engines = engines[:at] + [PyRunner(command="import yade_scripts.contact_model as _cm; " + command,
-                                         iterPeriod=1, label="object_rolling")] + engines[at:]
-    cm.take_object_rolling_stats()
+    cm.install_engine(settings, mu_r)            # the saved runner (or a new one) running this setting
+    cm.engine_for(settings, mu_r).take_stats()
     O.run(steps, True)
-    st = cm.take_object_rolling_stats()
+    st = cm.engine_for(settings, mu_r).take_stats()
     clumps = [b for b in O.bodies if b is not None and b.isClump]
     w = np.array([b.state.angVel for b in clumps])
     lz = sum(b.state.mass * (b.state.pos[2] * b.state.vel[0] - b.state.pos[0] * b.state.vel[2]) for b in clumps)

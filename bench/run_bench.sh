@@ -54,8 +54,8 @@ for r in $(seq 1 "$rounds"); do
   peer_sample 2 "$r"
 done
 PYTHONPATH=. /usr/bin/python3 bench/summarize.py --samples "$samples" --out "$out"
-# the object-rolling engines (presets paper_object_rolling, paper_object_every_step, paper_eq7) against YADE's
-# step on the same bed, interleaved in one process: bench/object_rolling.json
-echo "bench: object-rolling engines' overhead (${ROUNDS_OBJECT:-3} rounds)"
+# the object-rolling engine at the settings of presets paper_object_rolling, paper_object_every_step and
+# paper_eq7 against YADE's step on the same bed, interleaved in one process: bench/object_rolling.json
+echo "bench: object-rolling engine's overhead (${ROUNDS_OBJECT:-3} rounds)"
 PYTHONPATH=. /usr/bin/python3 yade_scripts/yade_job.py --threads=1 -x bench/object_rolling_cost.py "$state" \
   "${STEPS_OBJECT:-1000}" "${ROUNDS_OBJECT:-3}" "${OUT_OBJECT:-bench/object_rolling.json}" | grep '^{' | tail -1

@@ -186,7 +186,8 @@ class ObjectRolling:
     bodies, when it bound. Any other scene (O.load, O.reset) or another body count (bodies appended: YADE never
     reuses ids) binds it again, and recomputes the demand; a new scene also restarts the demand schedule and
     forgets the held torques (a saved scene does not hold them: see ``ensure_engine``). Erasing bodies without
-    appending any is not seen (an erased particle has no contact, hence no demand)."""
+    appending any is not seen (an erased particle has no contact, hence no demand). The engine keeps the scene it
+    is bound to alive (that is what makes the comparison safe): a replaced scene is freed at the next binding."""
 
     def __init__(self, mu_r: float, hold: int, demand: int):
         if isinstance(hold, bool) or int(hold) != hold or hold < 1 \

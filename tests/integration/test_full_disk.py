@@ -119,3 +119,30 @@ def test_a_full_report_disk_fails_in_one_line_and_damages_nothing(tmp_path, moun
     r = _cli("report", "--study", str(study), "--preset", "smoke")
     assert r.returncode == 0, r.stderr[-2000:]
     assert "Table 2" in (study / "report" / "smoke" / "report.md").read_text()
+
+
+def test_a_full_results_disk_fails_in_one_line_and_damages_nothing(tmp_path, mounts):
+    """The results folder is full when the runs are collected (``collect``, and ``ccd --collect-only``, the end of
+    ``make ccd`` and the SLURM collect job):
+    one line naming it, the results table that was there left as it was, no temporary file; once room is made,
+    the same command writes the table of every run."""
+    (tmp_path / "s").mkdir()
+    from tests.synthetic.fake_runs import make_study
+    study = make_study(tmp_path / "s", template=True)
+    for r in T2.itertuples():
+        st = "failed" if r.run == 21 else ("inconsistent" if r.inconsistent else "ok")
+        write_fake_run(study, r.run, float(r.phi), float(r.phi_sd), st)
+    res = mounts(study / "results" / "smoke", size="256k")
+    (res / "results.csv").write_text("run,phi\n1,40.0\n")
+    _fill(res)
+    for verb in (["collect"], ["ccd", "--collect-only"]):
+        r = _cli(*verb, "--study", str(study), "--preset", "smoke")
+        _one_line(r, str(res), "No space left on device")
+        assert (res / "results.csv").read_text() == "run,phi\n1,40.0\n"
+        assert not [p for p in os.listdir(res) if ".tmp" in p]
+    os.unlink(res / "filler")
+    os.unlink(res / "filler2")
+    r = _cli("collect", "--study", str(study), "--preset", "smoke")
+    assert r.returncode == 0, r.stderr[-2000:]
+    with open(res / "results.csv") as f:
+        assert sum(1 for _ in f) == 1 + len(T2)

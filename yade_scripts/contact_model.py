@@ -182,6 +182,12 @@ class ObjectRolling:
     hold = demand is the reference engine of preset paper_object_rolling (10) and paper_object_every_step (1);
     hold 1, demand 10 is paper_eq7's. The demand is recomputed at the first call and every demand / hold calls.
 
+    ``cap`` (the preset's object_rolling_cap): "stop" (above: a torque never reverses a spin within its hold,
+    and stops a slow one) or "none", EDEM's constant directional torque as it reads: tau_p = -D_p omega/|omega|
+    whatever |omega|, so a slow particle's spin is reversed at every update (a chatter of amplitude about
+    D_p hold dt / I_min about zero) instead of held at rest. The stats count as "capped" the updates where
+    I_min |omega| / (hold dt) < D_p in both cases (for "none": the updates that reverse the spin).
+
     Bound to one scene: the particle map, states and inertias of the scene O._sceneObj was, with len(O.bodies)
     bodies, when it bound. Any other scene (O.load, O.reset) or another body count (bodies appended: YADE never
     reuses ids) binds it again, and recomputes the demand; a new scene also restarts the demand schedule and
@@ -189,11 +195,13 @@ class ObjectRolling:
     appending any is not seen (an erased particle has no contact, hence no demand). The engine keeps the scene it
     is bound to alive (that is what makes the comparison safe): a replaced scene is freed at the next binding."""
 
-    def __init__(self, mu_r: float, hold: int, demand: int):
+    def __init__(self, mu_r: float, hold: int, demand: int, cap: str = "stop"):
         if isinstance(hold, bool) or int(hold) != hold or hold < 1 \
                 or isinstance(demand, bool) or int(demand) != demand or demand < 1 or demand % hold:
             raise ValueError(f"hold {hold!r} and demand {demand!r}: integers >= 1, demand a multiple of hold")
-        self.mu_r, self.hold, self.demand = float(mu_r), int(hold), int(demand)
+        if cap not in CAPS:
+            raise ValueError(f"cap {cap!r} not in {CAPS}")
+        self.mu_r, self.hold, self.demand, self.cap = float(mu_r), int(hold), int(demand), cap
         self.calls = 0
         self.scene = None              # the scene bound to (O._sceneObj) and its body count then
         self.n_bodies = -1
@@ -203,7 +211,7 @@ class ObjectRolling:
 
     @property
     def key(self) -> tuple:
-        return self.mu_r, self.hold, self.demand
+        return self.mu_r, self.hold, self.demand, self.cap
 
     def bound(self) -> bool:
         """Whether the binding is of the current scene as it is now."""
@@ -262,6 +270,7 @@ class ObjectRolling:
         put = O.forces.setPermT if permanent else O.forces.addT
         demanded = applied = 0.0
         capped = n = 0
+        stop = self.cap == "stop"
         for p, st, imin, d in self.items:
             w = st.angVel
             wn = w.norm()
@@ -270,6 +279,8 @@ class ObjectRolling:
                 tau = imin * wn * inv
                 if tau < d:
                     capped += 1
+                    if not stop:
+                        tau = d
                 else:
                     tau = d
                 put(p, w * (-tau / wn))
@@ -310,17 +321,18 @@ class ObjectRolling:
 
 
 STAT_KEYS = ("calls", "particles", "capped", "demanded_Nm", "applied_Nm")
+CAPS = ("stop", "none")
 # The process's one object-rolling engine, found by the PyRunner's command and by engine_for: one at a time
 # (another set of values replaces it, after releasing its held torques).
 _ENGINE: list = [None]
 
 
-def _engine(mu_r: float, hold: int, demand: int) -> ObjectRolling:
+def _engine(mu_r: float, hold: int, demand: int, cap: str = "stop") -> ObjectRolling:
     eng = _ENGINE[0]
-    if eng is None or eng.key != (float(mu_r), int(hold), int(demand)):
+    if eng is None or eng.key != (float(mu_r), int(hold), int(demand), cap):
         if eng is not None:
             eng.release()
-        eng = _ENGINE[0] = ObjectRolling(mu_r, hold, demand)
+        eng = _ENGINE[0] = ObjectRolling(mu_r, hold, demand, cap)
     return eng
 
 
@@ -329,20 +341,27 @@ def rolling_intervals(settings: dict) -> tuple[int, int]:
     return int(settings["object_rolling_hold"]), int(settings["object_rolling_demand"])
 
 
+def rolling_cap(settings: dict) -> str:
+    """The engine's cap from a preset's settings ("stop" where the key is absent: runs made before it)."""
+    return str(settings.get("object_rolling_cap", "stop"))
+
+
 def engine_for(settings: dict, mu_r: float) -> ObjectRolling:
     """The process's engine for these settings and mu_r (made if there is none of them yet; not bound here)."""
-    return _engine(mu_r, *rolling_intervals(settings))
+    return _engine(mu_r, *rolling_intervals(settings), rolling_cap(settings))
 
 
 def rolling_command(settings: dict, mu_r: float) -> str:
     """The PyRunner command that runs the engine of these settings (YADE runs it in the builtins' scope)."""
     hold, demand = rolling_intervals(settings)
-    return f"import yade_scripts.contact_model as _cm; _cm.object_rolling_step({float(mu_r)!r}, {hold}, {demand})"
+    cap = rolling_cap(settings)
+    tail = "" if cap == "stop" else f", {cap!r}"
+    return f"import yade_scripts.contact_model as _cm; _cm.object_rolling_step({float(mu_r)!r}, {hold}, {demand}{tail})"
 
 
-def object_rolling_step(mu_r: float, hold: int, demand: int) -> int:
+def object_rolling_step(mu_r: float, hold: int, demand: int, cap: str = "stop") -> int:
     """The PyRunner's entry: one call of the engine of these values at the scene's time step."""
-    return _engine(mu_r, hold, demand).step(O.dt)
+    return _engine(mu_r, hold, demand, cap).step(O.dt)
 
 
 def install_engine(settings: dict, mu_r: float) -> PyRunner:

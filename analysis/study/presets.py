@@ -32,6 +32,9 @@ DEFAULTS: dict[str, object] = {
     "object_rolling_demand": 10,         # 'object': steps between recomputations of Eq. 7's demand
                                          # mu_r sum_c R_c |Fn_c| from the contacts (the walk, the cost); a multiple
                                          # of object_rolling_hold (= hold: recomputed with every torque)
+    "object_rolling_cap": "stop",        # 'object': 'stop' = a torque never reverses a spin within its hold (the
+                                         # corrected engine); 'none' = EDEM's constant torque as it reads: the
+                                         # full demand against the spin, a slow spin reversed at every update
     "cohesion_model": "mindlin",         # 'mindlin': YADE's Mindlin law with includeAdhesion (DMT-like, pull-off
                                          # 4 pi gamma_yade R*); 'jkr': the law without adhesion + the JKR engine
                                          # (yade_scripts.jkr_cohesion, the paper's Eqs. 8-12, friction on the
@@ -131,6 +134,8 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
+    if s["object_rolling_cap"] not in ("stop", "none"):
+        raise InputError(f"{src}: object_rolling_cap = {s['object_rolling_cap']!r} (allowed: 'stop', 'none')")
     if s["cohesion_model"] not in ("mindlin", "jkr"):
         raise InputError(f"{src}: cohesion_model = {s['cohesion_model']!r} (allowed: 'mindlin', 'jkr')")
     if s["jkr_work"] not in ("eq12", "eq8"):

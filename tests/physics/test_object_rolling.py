@@ -231,3 +231,37 @@ def test_the_engine_gives_the_old_engines_spins(hold, demand):
     for k in ("applied_Nm", "demanded_Nm"):
         assert new_stats[k] == pytest.approx(old_stats[k], rel=1e-9) and new_stats[k] > 0
     assert new_stats["capped"] == old_stats["capped"] > 0
+
+
+def test_edems_uncapped_torque_reverses_a_slow_spin_instead_of_stopping_it():
+    """object_rolling_cap = 'none' (EDEM's constant torque as it reads): a fast spin decays at the same
+    mu_r R Fn / I as with the cap; once slow, the full torque reverses the spin at every step, a chatter about
+    zero of amplitude at most D dt / I, where the capped engine ('stop') holds the sphere at rest."""
+    p = sc.params(rolling_friction=0.0, interface_energy=0.0, static_friction=0.5)
+    mat, wall = sc.scene(p, "exact", gravity=(0, 0, -9.81), dt_fraction=0.2)
+    floor = sc.floor(wall)
+    settings = {"object_rolling_hold": 1, "object_rolling_demand": 1, "object_rolling_cap": "none"}
+    cm.install_engine(settings, MU_R)
+    s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
+    O.run(3000, True)
+    fn = O.interactions[floor, s].phys.normalForce.norm()
+    inertia = O.bodies[s].state.inertia[2]
+    assert _spin_decay(s, 5.0, 100) == pytest.approx(MU_R * R * fn / inertia, rel=2e-3)
+    step = MU_R * R * fn * O.dt / inertia                          # the spin one step of full torque removes
+    _spin(s, (0, 0, 0.3 * step))
+    cm.engine_for(settings, MU_R).take_stats()
+    w = []
+    for _ in range(40):
+        O.run(1, True)
+        w.append(O.bodies[s].state.angVel[2])
+    w = np.array(w)
+    assert np.all(np.abs(w) <= 1.001 * step) and np.abs(w).max() > 0.3 * step   # bounded, and not at rest
+    assert np.sum(np.diff(np.sign(w)) != 0) >= 20                              # it reverses, step after step
+    rec = cm.engine_for(settings, MU_R).take_stats()
+    assert rec["calls"] == 40 and rec["capped"] == 40          # every update would have been capped: all reverse
+    assert rec["applied_Nm"] == pytest.approx(rec["demanded_Nm"], rel=1e-9)    # the full torque, every time
+
+
+def test_a_bad_cap_is_refused():
+    with pytest.raises(ValueError, match="cap 'half'"):
+        cm.ObjectRolling(MU_R, 1, 1, cap="half")

@@ -33,6 +33,7 @@ def _study_with(tmp_path, extra):
     ("rolling_lever = 'centroid'", "allowed: 'sphere', 'particle'"),
     ("rolling_model = 'spin'", "allowed: 'relative', 'object'"),
     ("cohesion_model = 'dmt'", "allowed: 'mindlin', 'jkr'"),
+    ("object_rolling_cap = 'half'", "allowed: 'stop', 'none'"),
     ("jkr_work = 'eq13'", "allowed: 'eq12', 'eq8'"),
     ("jkr_hysteresis = 1", "jkr_hysteresis = 1 must be true or false"),
     ("object_rolling_hold = 0", "object_rolling_hold = 0 must be an integer >= 1"),

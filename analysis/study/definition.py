@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "fixed")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -113,10 +113,15 @@ class Study:
     assumptions: dict[str, dict[str, Any]]
     seed: int
     presets: dict[str, dict[str, Any]] = field(default_factory=dict)
-    # [paper]: what the source paper says of its own analysis (removed_runs, best_runs, dominant_factors)
+    # [paper]: what the source paper says of its own analysis (removed_runs, best_runs, dominant_factors, the notes
+    # it gives for them, its printed surface); PAPER_DEFAULTS (no claim) when the study has no [paper] section
     paper: dict[str, Any] = field(default_factory=lambda: dict(PAPER_DEFAULTS))
     # [calibration]: the sequential calibration's free factors and its confirmation standard (CALIBRATION_DEFAULTS)
     calibration: dict[str, Any] = field(default_factory=dict)
+    # [fixed]: contact parameters held constant (parameter name -> SI value), those that are not factors
+    fixed: dict[str, float] = field(default_factory=dict)
+    # True when study.toml has a [paper] section: the report then sets the study's runs beside the paper's
+    has_paper: bool = False
 
     @property
     def directory(self) -> Path:
@@ -150,6 +155,11 @@ class Study:
 
     def table_path(self, key: str = "table2") -> Path:
         return self.directory / str(self.design[key])
+
+    @property
+    def paper_table(self) -> Path | None:
+        """The paper's own run table ([design] table2) when the study compares with a paper, else None."""
+        return self.table_path() if self.has_paper and self.design.get("table2") else None
 
 
 def _check_keys(where: str, table: Any, required: tuple[str, ...], optional: tuple[str, ...]) -> dict:
@@ -193,17 +203,41 @@ def _factor(src: str, key: str, tab: Any, coded_levels: tuple[float, ...]) -> Fa
     return f
 
 
-PAPER_DEFAULTS: dict[str, list] = {"removed_runs": [], "best_runs": [], "dominant_factors": []}
+PAPER_DEFAULTS: dict[str, Any] = {"removed_runs": [], "best_runs": [], "dominant_factors": [],
+                                  "removed_note": "", "star_note": "", "surface": None}
+PAPER_SURFACE_KEYS = ("b0", "b", "B", "r2_claimed")
 
 
-def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, list]:
-    """[paper]: removed_runs and best_runs (lists of run ids >= 1), dominant_factors (factor keys)."""
+def _paper_surface(src: str, table: Any, k: int) -> dict[str, Any]:
+    """[paper.surface]: the paper's printed quadratic Phi = b0 + X'b + X'BX (b: k numbers, B: k x k symmetric)
+    and the R2 it claims for it."""
+    where = f"{src}: [paper.surface]"
+    _check_keys(where, table, ("b0", "b", "B"), ("r2_claimed",))
+    b0 = float(_num(f"{where} b0", table["b0"]))
+    b, B = table["b"], table["B"]
+    if not isinstance(b, list) or len(b) != k:
+        raise InputError(f"{where} b must be a list of {k} numbers (one per factor)")
+    if not isinstance(B, list) or len(B) != k or any(not isinstance(row, list) or len(row) != k for row in B):
+        raise InputError(f"{where} B must be a {k} x {k} list of lists")
+    bv = [float(_num(f"{where} b[{i}]", v)) for i, v in enumerate(b)]
+    Bv = [[float(_num(f"{where} B[{i}][{j}]", v)) for j, v in enumerate(row)] for i, row in enumerate(B)]
+    if any(Bv[i][j] != Bv[j][i] for i in range(k) for j in range(k)):
+        raise InputError(f"{where} B must be symmetric")
+    r2 = table.get("r2_claimed")
+    if r2 is not None:
+        r2 = float(_num(f"{where} r2_claimed", r2))
+    return {"b0": b0, "b": bv, "B": Bv, "r2_claimed": r2}
+
+
+def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, Any]:
+    """[paper]: removed_runs and best_runs (lists of run ids >= 1), dominant_factors (factor keys), the paper's words
+    for its removed runs and its * runs (removed_note, star_note), its printed surface ([paper.surface])."""
     if not isinstance(table, dict):
         raise InputError(f"{src}: [paper] must be a table")
     unknown = [k for k in table if k not in PAPER_DEFAULTS]
     if unknown:
         raise InputError(f"{src}: [paper] unknown key '{unknown[0]}' (allowed: {', '.join(PAPER_DEFAULTS)})")
-    out = {k: table.get(k, list(v)) for k, v in PAPER_DEFAULTS.items()}
+    out = {k: table.get(k, list(v) if isinstance(v, list) else v) for k, v in PAPER_DEFAULTS.items()}
     for k in ("removed_runs", "best_runs"):
         v = out[k]
         if not isinstance(v, list) or any(isinstance(r, bool) or not isinstance(r, int) or r < 1 for r in v):
@@ -212,6 +246,29 @@ def _paper_section(src: str, table: Any, factor_keys: list[str]) -> dict[str, li
     if not isinstance(v, list) or any(f not in factor_keys for f in v):
         raise InputError(f"{src}: [paper] dominant_factors = {table.get('dominant_factors')!r} must be a list of "
                          f"factor keys ({', '.join(factor_keys)})")
+    for k in ("removed_note", "star_note"):
+        if not isinstance(out[k], str):
+            raise InputError(f"{src}: [paper] {k} = {out[k]!r} must be a string")
+    if out["surface"] is not None:
+        out["surface"] = _paper_surface(src, out["surface"], len(factor_keys))
+    return out
+
+
+def _fixed_section(src: str, table: Any, factor_names: list[str]) -> dict[str, float]:
+    """[fixed]: contact parameters held constant over the design (name -> SI value), range-checked; none of them a
+    factor."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        raise InputError(f"{src}: [fixed] must be a table")
+    out = {}
+    for k, v in table.items():
+        if k not in FACTOR_PARAMETERS:
+            raise InputError(f"{src}: [fixed] unknown key '{k}' (allowed: {', '.join(FACTOR_PARAMETERS)})")
+        if k in factor_names:
+            raise InputError(f"{src}: [fixed] {k} is also a factor: give it one place")
+        out[k] = float(_num(f"{src}: [fixed] {k}", v))
+        check_range(f"{src}: [fixed] {k}", k, out[k])
     return out
 
 
@@ -323,9 +380,10 @@ def load_study(path: str | Path) -> Study:
     names = [f.name for f in factors]
     if len(set(names)) != len(names):
         raise InputError(f"{src}: [factors]: duplicate parameter name in {names}")
-    missing = [n for n in FACTOR_PARAMETERS if n not in names]
+    fixed = _fixed_section(src, data.get("fixed"), names)
+    missing = [n for n in FACTOR_PARAMETERS if n not in names and n not in fixed]
     if missing:
-        raise InputError(f"{src}: [factors]: no factor for parameter '{missing[0]}' "
+        raise InputError(f"{src}: [factors]: no factor for parameter '{missing[0]}' and no [fixed] value "
                          f"(a drum run needs all of: {', '.join(FACTOR_PARAMETERS)})")
 
     seed = sec["seed"]["value"]
@@ -343,4 +401,4 @@ def load_study(path: str | Path) -> Study:
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration)
+                 calibration=calibration, fixed=fixed, has_paper="paper" in data)

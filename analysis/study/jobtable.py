@@ -48,11 +48,15 @@ def number_cell(value: Any, what: str) -> str:
 
 
 def _param_cells(study, values, range_where: str, cell_where: str) -> dict[str, str]:
-    """The parameter cells of one row: ``values[name]`` for each contact parameter (the study's Poisson ratio),
-    range-checked and written as plain numbers; errors name ``<where> column '<name>'``."""
+    """The parameter cells of one row: ``values[name]`` for each contact parameter (the study's Poisson ratio; a
+    parameter held constant, study.toml [fixed], from there), range-checked and written as plain numbers; errors
+    name ``<where> column '<name>'``."""
     cells = {}
     for col in PARAM_COLUMNS:
-        v = float(study.material["poisson_ratio"]) if col == "poisson_ratio" else float(values[col])
+        if col == "poisson_ratio":
+            v = float(study.material["poisson_ratio"])
+        else:
+            v = float(values[col] if col in values or col not in study.fixed else study.fixed[col])
         check_range(f"{range_where} column '{col}'", col, v)
         cells[col] = number_cell(v, f"{cell_where} column '{col}'")
     return cells

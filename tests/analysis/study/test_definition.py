@@ -103,7 +103,35 @@ def test_missing_file(tmp_path):
 def test_paper_section_is_study_data(tmp_path):
     """The paper's own statements about its analysis come from [paper]; a study without it claims none."""
     s = load_study(STUDY)
-    assert s.paper == {"removed_runs": [21], "best_runs": [16, 20, 25], "dominant_factors": ["x3", "x4"]}
+    assert {k: s.paper[k] for k in ("removed_runs", "best_runs", "dominant_factors")} == \
+        {"removed_runs": [21], "best_runs": [16, 20, 25], "dominant_factors": ["x3", "x4"]}
+    assert s.has_paper and s.paper["removed_note"] == "strongly numeric inconsistent"
+    assert s.paper["surface"]["b0"] == 54.731 and s.paper["surface"]["B"][2][2] == -8.502
+    assert s.paper_table == s.directory / "table2.csv"
     start, end = TOML.index("[paper]"), TOML.index("# ---- Named assumptions")
     bare = load_study(write(tmp_path, TOML[:start] + TOML[end:]))
-    assert bare.paper == {"removed_runs": [], "best_runs": [], "dominant_factors": []}
+    assert bare.paper == {"removed_runs": [], "best_runs": [], "dominant_factors": [], "removed_note": "",
+                          "star_note": "", "surface": None}
+    assert not bare.has_paper and bare.paper_table is None
+
+
+def test_paper_surface_and_fixed_parameters_are_validated(tmp_path):
+    bad_b = TOML.replace("b = [0.0, -1.066, 0.0, 4.021, 0.0]", "b = [0.0, -1.066]")
+    with pytest.raises(InputError, match=r"\[paper.surface\] b must be a list of 5 numbers"):
+        load_study(write(tmp_path, bad_b))
+    asym = TOML.replace("B = [[1.691, 0.578,", "B = [[1.691, 0.579,")
+    with pytest.raises(InputError, match="B must be symmetric"):
+        load_study(write(tmp_path, asym))
+    # a contact parameter that is not a factor needs a [fixed] value; a factor cannot also be fixed
+    start = TOML.index("[factors.x5]")
+    end = TOML.index("[design]")
+    four = TOML[:start] + TOML[end:]
+    four = four[:four.index("[paper]")] + four[four.index("[calibration]"):]     # its surface is in 5 factors
+    with pytest.raises(InputError, match="no factor for parameter 'interface_energy' and no \\[fixed\\] value"):
+        load_study(write(tmp_path, four))
+    s = load_study(write(tmp_path, four + "\n[fixed]\ninterface_energy = 0.0\n"))
+    assert s.fixed == {"interface_energy": 0.0}
+    with pytest.raises(InputError, match="restitution is also a factor"):
+        load_study(write(tmp_path, TOML + "\n[fixed]\nrestitution = 0.5\n"))
+    with pytest.raises(InputError, match="outside the allowed range"):
+        load_study(write(tmp_path, four + "\n[fixed]\ninterface_energy = -1.0\n"))

@@ -1,162 +1,141 @@
-"""The study report of one preset: this project's YADE results beside the paper's EDEM answers.
+"""The study report of one preset: this project's YADE results, beside the paper's when the study has one.
 
-``write_report(study, preset)`` writes ``<study>/report/<preset>/report.md`` with its PNG
-figures and a copy of the collected table (``results.csv``) in the same folder. It is
-written with whatever finished runs exist (a partial report says so); the response
-surface is skipped, with a sentence, when too few runs remain for the quadratic model.
-Angles in degrees; coded factors x1..x5; physical values SI. No YADE.
+``write_report(study, preset)`` writes ``<study>/report/<preset>/report.md`` with its PNG figures, a copy of the
+collected table (``results.csv``) and the analysis it renders (``analysis.json``: analysis.results.preset_analysis,
+computed once) in the same folder. It is written with whatever finished runs exist (a partial report says so); the
+response surface is skipped, with a sentence, when too few runs remain for the quadratic model. The sections are
+pure functions of that analysis, of the study's own data (study.toml: the target angle, the factors, the paper's
+best and removed runs) and of the figures drawn; nothing here fits, calibrates or diagnoses.
+Angles in degrees; coded factors x1..xk; physical values SI. No YADE.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
-from analysis.errors import InputError
-from analysis.report import figures
-from analysis.report.figures import diagnosis_residuals_figure, most_significant_factors
+from analysis.report import calibration_report, figures
+from analysis.report.figures import diagnosis_residuals_figure
 from analysis.report.markdown import _f, _p, matrix_text, md_table, run_ranges
-from analysis.report.run_inspection import default_out, inspect_run, is_current
+from analysis.report.run_inspection import inspect_run
 from analysis.report.runs_figures import _plt, _save, cross_section_sheet, parity_edem, timeseries_sheet
-from analysis.results.residual_loop import regress_residual
-from analysis.results.surface_fit import ALPHA, factor_ranking, fit_surface, PAPER_REMOVED_WHY, SurfaceResult
-from analysis.stats import paper
-from analysis.stats.calibration import calibrate, prediction_interval
-from analysis.stats.diagnosis import min_runs, run_diagnosis
-from analysis.stats.estimator_comparison import estimator_table, spread_per_run
-from analysis.stats.response_surface import matrix_form, read_runs_csv
-from analysis.study import run_files
-from analysis.study.definition import load_study, Study
-
+from analysis.results import inspection
 from analysis.results import runs_table as results
+from analysis.results.preset_analysis import (ESTIMATORS, PresetAnalysis, analyse_preset, inspection_runs,
+                                              write_analysis)
+from analysis.results.surface_fit import ALPHA
+from analysis.stats.paper import runs_text
+from analysis.study import run_files
+from analysis.study.definition import Study, load_study
+
+WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
 
 
+def _words(n: int) -> str:
+    return WORDS.get(int(n), str(int(n)))
 
 
-# ----------------------------------------------------------------------------- data
-def load_table2(study: Study) -> pd.DataFrame:
-    """The paper's Table 2 (EDEM): run, x1..x5, phi, phi_sd, sigma_pct, inconsistent."""
-    return read_runs_csv(str(study.table_path()), "phi")
+def _param(name: str) -> str:
+    """'static_friction' -> 'static friction'."""
+    return name.replace("_", " ")
 
 
-def merge_edem(df: pd.DataFrame, table2: pd.DataFrame) -> pd.DataFrame:
-    """``df`` with the paper's columns edem_phi, edem_phi_sd, edem_sigma_pct, paper_star and diff = phi - edem_phi."""
-    t = table2[["run", "phi", "phi_sd", "sigma_pct", "inconsistent"]].rename(columns={
-        "phi": "edem_phi", "phi_sd": "edem_phi_sd", "sigma_pct": "edem_sigma_pct", "inconsistent": "paper_star"})
-    out = df.merge(t, on="run", how="left")
-    out["diff"] = out["phi"] - out["edem_phi"]
-    return out
+def _xs(study: Study) -> str:
+    """'x1..x5' for the study's coded factors."""
+    return f"{study.factor_keys[0]}..{study.factor_keys[-1]}"
 
 
 # ----------------------------------------------------------------------------- sections
-@dataclass
-class Context:
-    """Everything the sections need."""
-    study: Study
-    preset: str
-    df: pd.DataFrame            # results.collect, one row per design run
-    m: pd.DataFrame             # df merged with the paper's Table 2
-    table2: pd.DataFrame
-    target: float
-    surface: SurfaceResult
-    comparison: paper.Comparison
-    out: Path
-    figures: dict[str, str] = field(default_factory=dict)
-
-    @property
-    def n_design(self) -> int:
-        return len(self.df)
-
-    @property
-    def n_done(self) -> int:
-        return int((self.df["status"] != "missing").sum())
-
-
-def section_header(c: Context) -> list[str]:
-    state = (f"**complete: {c.n_done} of {c.n_design} runs**" if c.n_done == c.n_design
-             else f"**partial: {c.n_done} of {c.n_design} runs** (missing: {run_ranges(results.missing_runs(c.df))})")
-    names = ", ".join(f"{f.key} = {f.name} [{f.unit}]" for f in c.study.factors)
-    return [f"# {c.study.title}: YADE results, preset `{c.preset}`", "",
+def section_header(a: dict, study: Study) -> list[str]:
+    n_done, n_design, target = a["n_done"], a["n_design"], a["target_deg"]
+    state = (f"**complete: {n_done} of {n_design} runs**" if n_done == n_design
+             else f"**partial: {n_done} of {n_design} runs** (missing: {run_ranges(a['missing'])})")
+    names = ", ".join(f"{f.key} = {f.name} [{f.unit}]" for f in study.factors)
+    paper = " The paper's values are its EDEM 2.3 results (Table 2) and its Eq. 13." if a["paper"] else ""
+    return [f"# {study.title}: YADE results, preset `{a['preset']}`", "",
             state, "",
-            f"Generated by `python3 -m analysis report --study {c.study.directory} --preset {c.preset}` from the run "
-            f"summaries in `runs/{c.preset}/` (unfinished `.partial` folders and summaries failing their checksum are "
-            "never used). The paper's values are its EDEM 2.3 results (Table 2) and its Eq. 13.", "",
-            f"Coded factors: {names}. Response: dynamic angle of repose phi [deg]; experiment {c.target:g} deg; "
-            f"sigma % = ({c.target:g} - phi) / {c.target:g} x 100.", ""]
+            f"Generated by `python3 -m analysis report --study {study.directory} --preset {a['preset']}` from the run "
+            f"summaries in `runs/{a['preset']}/` (unfinished `.partial` folders and summaries failing their checksum "
+            f"are never used).{paper}", "",
+            f"Coded factors: {names}. Response: dynamic angle of repose phi [deg]; experiment {target:g} deg; "
+            f"sigma % = ({target:g} - phi) / {target:g} x 100.", ""]
 
 
-def section_answers(c: Context) -> list[str]:
+def _dominant_text(study: Study, p: dict, fmt: str) -> str:
+    """The paper's dominant factors: 'static friction x3 and rolling friction x4' (fmt 'plain') or 'static
+    friction (x3) and rolling friction (x4)' (fmt 'paren')."""
+    parts = [f"{_param(study.factor(k).name)} {k}" if fmt == "plain" else f"{_param(study.factor(k).name)} ({k})"
+             for k in p["dominant_factors"]]
+    return " and ".join(parts) or "none named"
+
+
+def section_answers(a: dict, study: Study) -> list[str]:
     """The paper's questions, its answers and this project's answers, side by side."""
-    d = c.m[np.isfinite(c.m["phi"])]
-    good = d[(d["sigma_pct"].abs() < 1.0) & (d["status"] != "failed")]
-    here_best = ", ".join(f"{int(r.run)} ({r.phi:.2f} deg{', inconsistent' if r.status != 'ok' else ''})"
-                          for r in good.itertuples()) or "none"
-    s = c.surface
-    if s.fit is not None and not s.fit.term_names:
+    p = a["paper"]
+    if not p:
+        return []
+    here_best = ", ".join(f"{r['run']} ({r['phi']:.2f} deg{', inconsistent' if r['status'] != 'ok' else ''})"
+                          for r in p["within_1pct"]) or "none"
+    s = a["surface"]
+    if s["fit"] is not None and not s["fit"]["term_names"]:
         dom = f"none: no term is significant at p <= {ALPHA:g} (the reduced model is a constant)"
-    elif s.fit is not None:
-        rank = factor_ranking(s.fit)
-        top = [f for f, v, _ in rank[:2]]
-        dom = f"{top[0]} ({c.study.factor(top[0]).name}) and {top[1]} ({c.study.factor(top[1]).name})"
-        agree = "agrees" if set(top) == set(c.study.paper["dominant_factors"]) else "does **not** agree"
+    elif s["fit"] is not None:
+        top = [f for f, v, _ in s["fit"]["ranking"][:2]]
+        dom = f"{top[0]} ({study.factor(top[0]).name}) and {top[1]} ({study.factor(top[1]).name})" if len(top) > 1 \
+            else f"{top[0]} ({study.factor(top[0]).name})"
+        agree = "agrees" if set(top) == set(p["dominant_factors"]) else "does **not** agree"
         dom += f": {agree} with the paper"
     else:
         dom = "not answered yet (no response surface, see below)"
-    fin = c.m[c.m["status"] != "missing"]
-    bad = fin["status"].isin(["inconsistent", "failed"])
-    stars_here = fin[(fin["paper_star"] == 1) & bad]["run"].astype(int).tolist()
-    stars = c.table2.loc[c.table2["inconsistent"] == 1, "run"].astype(int).tolist()
-    rows = [["Which parameters dominate the angle?", "static friction x3 and rolling friction x4 (Eq. 13)", dom],
-            ["Which runs reproduce 52.6 deg within 1 %?", "runs 16, 20, 25", here_best],
-            ["Which runs are inconsistent?", f"runs {', '.join(map(str, stars))} (*)",
-             f"{int(bad.sum())} of {len(fin)} finished runs inconsistent or failed; among them the paper's * runs "
-             f"{', '.join(map(str, stars_here)) or 'none'}"]]
+    best = f"runs {', '.join(map(str, p['best_runs']))}" if p["best_runs"] else "none named"
+    rows = [["Which parameters dominate the angle?", f"{_dominant_text(study, p, 'plain')} (Eq. 13)", dom],
+            [f"Which runs reproduce {a['target_deg']:g} deg within 1 %?", best, here_best],
+            ["Which runs are inconsistent?", f"runs {', '.join(map(str, p['stars']))} (*)",
+             f"{p['n_bad']} of {p['n_finished']} finished runs inconsistent or failed; among them the paper's * runs "
+             f"{', '.join(map(str, p['stars_bad_here'])) or 'none'}"]]
     return ["## The paper's questions, its answers and ours", ""] + md_table(
-        ["question", "paper (EDEM)", f"this project (YADE, preset {c.preset})"], rows, "lll") + [""]
+        ["question", "paper (EDEM)", f"this project (YADE, preset {a['preset']})"], rows, "lll") + [""]
 
 
-def section_table2(c: Context) -> list[str]:
-    m = c.m
-    rows = []
-    for r in m.itertuples():
-        yade = f"{r.phi:.2f} ± {_f(r.phi_sd)}" if np.isfinite(r.phi) else "-"
-        edem = f"{r.edem_phi:.2f} ± {r.edem_phi_sd:.2f}" if np.isfinite(r.edem_phi) else "-"
-        xs = " ".join(f"{getattr(r, k):+.3f}" for k in c.study.factor_keys)
-        rows.append([f"{r.run}{'*' if r.paper_star == 1 else ''}", xs, r.status, yade, _f(r.sigma_pct),
-                     edem, _f(r.edem_sigma_pct), _f(r.diff, "+.2f")])
-    d = m[np.isfinite(m["phi"]) & np.isfinite(m["edem_phi"])]
-    lines = ["## Table 2 reproduced: YADE beside EDEM", "",
-             f"phi ± sd: mean and standard deviation of the free-surface angle over the measuring phase. The paper's "
-             f"printed sigma column corresponds to an experimental angle of 52.56 deg, not the stated 52.6 "
-             f"(see `analysis/stats/error_metrics.py`); the YADE sigma uses {c.target:g}. diff = YADE - EDEM.", ""]
-    lines += md_table(["run", "x1..x5 (coded)", "status here", "YADE phi [deg]", "YADE sigma [%]",
-                       "EDEM phi [deg]", "EDEM sigma [%] (printed)", "diff [deg]"], rows, "llllrlrr")
-    if len(d) >= 2:
-        diff = d["diff"].to_numpy(float)
-        r = float(np.corrcoef(d["phi"], d["edem_phi"])[0, 1]) if len(d) >= 3 and d["phi"].std() > 0 else float("nan")
-        lines += ["", f"Over the {len(d)} runs with an angle: mean diff {diff.mean():+.2f} deg, RMS diff "
-                  f"{np.sqrt(np.mean(diff ** 2)):.2f} deg, largest |diff| {np.abs(diff).max():.2f} deg "
-                  f"(run {int(d['run'].iloc[int(np.argmax(np.abs(diff)))])}), Pearson r(YADE, EDEM) = {_f(r, '.3f')}; "
-                  f"{int((np.abs(diff) <= d['edem_phi_sd'].to_numpy()).sum())} runs within the EDEM run's own sd."]
-    return lines + [""] + section_residual(c) + section_inconsistent(c)
-
-
-def section_residual(c: Context) -> list[str]:
-    """diff = YADE - EDEM regressed on each coded factor (analysis.results.residual_loop)."""
-    d = c.m[np.isfinite(c.m["phi"]) & np.isfinite(c.m["edem_phi"])]
-    if len(d) < 3:
+def section_table2(a: dict, study: Study) -> list[str]:
+    p = a["paper"]
+    if not p:
         return []
-    frame = d[["run"] + c.study.factor_keys].copy()
-    frame["res_here"] = d["diff"].to_numpy(float)
-    reg = regress_residual(frame, "here", c.study.factor_keys)
+    rows = []
+    for r in a["runs"]:
+        yade = f"{r['phi']:.2f} ± {_f(r['phi_sd'])}" if np.isfinite(r["phi"]) else "-"
+        edem = f"{r['edem_phi']:.2f} ± {r['edem_phi_sd']:.2f}" if np.isfinite(r["edem_phi"]) else "-"
+        xs = " ".join(f"{r[k]:+.3f}" for k in study.factor_keys)
+        rows.append([f"{r['run']}{'*' if r['paper_star'] == 1 else ''}", xs, r["status"], yade, _f(r["sigma_pct"]),
+                     edem, _f(r["edem_sigma_pct"]), _f(r["diff"], "+.2f")])
+    implied = p["implied_angle_deg"]
+    sigma = (f"The paper's printed sigma column corresponds to an experimental angle of {implied:g} deg, not the "
+             f"stated {a['target_deg']:g} (see `analysis/stats/error_metrics.py`); the YADE sigma uses "
+             f"{a['target_deg']:g}." if implied is not None else f"The YADE sigma uses {a['target_deg']:g}.")
+    lines = ["## Table 2 reproduced: YADE beside EDEM", "",
+             f"phi ± sd: mean and standard deviation of the free-surface angle over the measuring phase. {sigma} "
+             "diff = YADE - EDEM.", ""]
+    lines += md_table(["run", f"{_xs(study)} (coded)", "status here", "YADE phi [deg]", "YADE sigma [%]",
+                       "EDEM phi [deg]", "EDEM sigma [%] (printed)", "diff [deg]"], rows, "llllrlrr")
+    d = p.get("diff")
+    if d:
+        lines += ["", f"Over the {d['n']} runs with an angle: mean diff {d['mean']:+.2f} deg, RMS diff "
+                  f"{d['rms']:.2f} deg, largest |diff| {d['max_abs']:.2f} deg "
+                  f"(run {d['max_run']}), Pearson r(YADE, EDEM) = {_f(d['pearson_r'], '.3f')}; "
+                  f"{d['n_within_sd']} runs within the EDEM run's own sd."]
+    return lines + [""] + section_residual(a) + section_inconsistent(a)
+
+
+def section_residual(a: dict) -> list[str]:
+    """diff = YADE - EDEM regressed on each coded factor (analysis.results.residual_loop)."""
+    reg = a["paper"]["residual"]
+    if reg is None:
+        return []
     rows = [[k, f"{v['slope']:+.2f} ± {v['se']:.2f}", _p(v["p"]), _p(v["p_holm"]),
-             ", ".join(v["aliased_with"]) or "-"] for k, v in sorted(reg["single"].items())]
+             ", ".join(v["aliased_with"]) or "-"] for k, v in reg["single"].items()]
     lines = ["### The residual YADE - EDEM against the factors", "",
              f"Mean residual {reg['mean']:+.2f} ± {reg['mean_se']:.2f} deg over {reg['n']} runs. Each factor alone "
              "(OLS slope in deg per coded unit; p Holm-adjusted over the factors; 'aliased' = the factor's column "
@@ -168,226 +147,244 @@ def section_residual(c: Context) -> list[str]:
     return lines + [""]
 
 
-def section_inconsistent(c: Context) -> list[str]:
-    m = c.m
-    star = m[m["paper_star"] == 1]
-    rows = [[f"{int(r.run)}*", r.status, r.reason or "-"] for r in star.itertuples()]
-    extra = m[(m["paper_star"] != 1) & m["status"].isin(["inconsistent", "failed"])]
-    rows += [[f"{int(r.run)}", r.status, r.reason or "-"] for r in extra.itertuples()]
+def section_inconsistent(a: dict) -> list[str]:
+    p = a["paper"]
+    st = p["stars_here"]
+    rows = [[f"{r['run']}*", r["status"], r["reason"] or "-"] for r in st["star"]]
+    rows += [[f"{r['run']}", r["status"], r["reason"] or "-"] for r in st["extra"]]
+    why = f" for '{p['star_note']}'" if p["star_note"] else ""
+    removed = ""
+    if p["removed_runs"]:
+        note = f": '{p['removed_note']}'" if p["removed_note"] else ""
+        removed = f" ({runs_text(p['removed_runs'])}{note}, removed from its statistics)"
     lines = ["### Inconsistent runs: the paper's * runs, and runs flagged here", "",
-             "The paper marks its * runs for 'complete particle slipping at wall and so much cohesion between "
-             "particles' (run 21: 'strongly numeric inconsistent', removed from its statistics). Here a run is "
+             f"The paper marks its * runs{why}{removed}. Here a run is "
              "'inconsistent' when its health checks raise a flag (bed slips on the wall, no steady state, bed not "
              "settled, unreadable free surface) and 'failed' when it stopped.", ""]
     lines += md_table(["run", "status here", "flags here"], rows, "lll")
-    same = [int(r.run) for r in star.itertuples() if r.status in ("inconsistent", "failed")]
-    lines += ["", f"Paper's * runs inconsistent or failed here too: {', '.join(map(str, same)) or 'none'} "
-              f"({len(same)} of {len(star)}; {int((star['status'] == 'missing').sum())} not available).", ""]
+    lines += ["", f"Paper's * runs inconsistent or failed here too: {', '.join(map(str, st['same'])) or 'none'} "
+              f"({len(st['same'])} of {len(st['star'])}; {st['n_star_missing']} not available).", ""]
     return lines
 
 
-def _coef_table(c: Context) -> list[str]:
-    s = c.surface
-    mine = paper.matrix_entries(*matrix_form(s.fit), factors=s.fit.factors)
-    printed = paper.matrix_entries(paper.EQ13_B0, paper.EQ13_B, paper.EQ13_BB)
-    refit = {r["term"]: r for r in c.comparison.rows}
+def _coef_table(a: dict) -> list[str]:
+    fit, p = a["surface"]["fit"], a["paper"]
+    printed = p["printed"]["entries"]
+    refit = {r["term"]: r for r in p["comparison_rows"]}
     rows = []
-    for term, v in mine.items():
-        rows.append([f"`{term}`", f"{v:.3f}", _p(s.fit.pvalues.get(term)), f"{printed.get(term, float('nan')):.3f}",
+    for term, v in fit["entries"].items():
+        rows.append([f"`{term}`", f"{v:.3f}", _p(fit["pvalues"].get(term)), f"{printed.get(term, float('nan')):.3f}",
                      f"{refit[term]['refit']:.3f}" if term in refit else "-",
                      _p(refit[term]["refit_p"]) if term in refit else "-"])
     return md_table(["term (matrix entry)", "YADE fit", "p", "Eq. 13 printed", "refit of Table 2", "p"], rows)
 
 
-def section_surface(c: Context) -> list[str]:
-    s = c.surface
+def _matrix(m: dict, name: str) -> str:
+    return matrix_text(m["b0"], m["b"], m["B"], name=name)
+
+
+def _fit_row(label: str, f: dict) -> list:
+    return [label, f["n"], f"{f['r2']:.3f}", f"{f['r2_adj']:.3f}", f"{f['r2_pred']:.3f}", _p(f["lack_of_fit_p"]),
+            f"{f['rmse']:.2f}"]
+
+
+def section_surface(a: dict, study: Study) -> list[str]:
+    s, p = a["surface"], a["paper"]
+    with_paper = bool(p and "refit" in p)
     lines = ["## Response surface fitted to the YADE results", ""]
-    miss = [r for r, why in s.excluded.items() if why.startswith("missing")]
-    excl = "; ".join([f"run {r}: {why}" for r, why in sorted(s.excluded.items()) if r not in miss] +
+    excluded = dict((r, why) for r, why in s["excluded"])
+    miss = [r for r, why in excluded.items() if why.startswith("missing")]
+    excl = "; ".join([f"run {r}: {why}" for r, why in sorted(excluded.items()) if r not in miss] +
                      ([f"missing runs {run_ranges(miss)} (reasons under Provenance)"] if miss else [])) or "none"
-    lines += [f"Procedure (the paper's): OLS on the full quadratic in x1..x5 ({s.n_terms_full} coefficients), "
-              f"backward elimination of the term with the largest p > {ALPHA:g}, one at a time. Runs flagged "
-              "'inconsistent' stay in the fit, as the paper kept its * runs, except run 21 when it is inconsistent "
-              "here too: the paper removed its run 21 from the statistics, and Eq. 13 and the refit of Table 2 are "
-              "fitted without it. Failed runs and runs without an angle are excluded. "
+    removed = p["removed_runs"] if p else []
+    if removed:
+        which = runs_text(removed)
+        kept = (f"Runs flagged 'inconsistent' stay in the fit, as the paper kept its * runs, except {which} when it "
+                f"is inconsistent here too: the paper removed its {which} from the statistics, and Eq. 13 and the "
+                "refit of Table 2 are fitted without it. ")
+    elif p:
+        kept = "Runs flagged 'inconsistent' stay in the fit, as the paper kept its * runs. "
+    else:
+        kept = "Runs flagged 'inconsistent' stay in the fit. "
+    whose = " (the paper's)" if p else ""
+    lines += [f"Procedure{whose}: OLS on the full quadratic in {_xs(study)} "
+              f"({s['n_terms_full']} coefficients), backward elimination of the term with the largest p > {ALPHA:g}, "
+              f"one at a time. {kept}Failed runs and runs without an angle are excluded. "
               f"Excluded here: {excl}.", ""]
-    if s.fit is None:
-        return lines + [s.why, ""]
-    f, cf = s.fit, c.comparison.refit
-    lines += [f"Fitted on n = {f.n} runs; {len(f.term_names)} terms kept.", "", "```",
-              "YADE (this project):", matrix_text(*matrix_form(f), name="Phi_YADE"), "",
-              "Eq. 13 (paper, printed):", matrix_text(paper.EQ13_B0, paper.EQ13_B, paper.EQ13_BB, name="Phi_DEM"), "",
-              "Refit of the paper's Table 2 by the same procedure (run 21 excluded):",
-              matrix_text(*matrix_form(cf), name="Phi_T2"), "```", ""]
-    lines += ["X = (x1, ..., x5)' coded; B symmetric, off-diagonal entries are half the interaction coefficients.", ""]
-    lines += _coef_table(c) + [""]
-    r2_13 = next((r["r2"] for r in c.comparison.r2_rows if r["what"] == "printed Eq. 13"
-                  and r["runs"].startswith("27")), float("nan"))
-    fit_rows = [["YADE fit (this project)", f.n, f"{f.r2:.3f}", f"{f.r2_adj:.3f}", f"{f.r2_pred:.3f}",
-                 _p(f.lack_of_fit_p), f"{f.rmse:.2f}"],
-                ["Eq. 13 as printed, on Table 2 (27 runs)", 27, f"{r2_13:.3f} (claimed {paper.EQ13_R2_CLAIMED})",
-                 "-", "-", "-", "-"],
-                ["refit of Table 2", cf.n, f"{cf.r2:.3f}", f"{cf.r2_adj:.3f}", f"{cf.r2_pred:.3f}",
-                 _p(cf.lack_of_fit_p), f"{cf.rmse:.2f}"]]
-    if s.kept is not None:
-        k = s.kept
-        back = ", ".join(str(r) for r, w in sorted(s.excluded.items()) if w == PAPER_REMOVED_WHY)
-        fit_rows.insert(1, [f"YADE fit with run {back} kept ({len(k.term_names)} terms: "
-                            f"{', '.join(k.term_names) or 'intercept only'})", k.n, f"{k.r2:.3f}", f"{k.r2_adj:.3f}",
-                            f"{k.r2_pred:.3f}", _p(k.lack_of_fit_p), f"{k.rmse:.2f}"])
-    d = c.m[np.isfinite(c.m["phi"]) & ~c.m["run"].isin(list(s.excluded))]
-    if len(d) > 1:
-        p13 = paper.eq13_predict(d)
-        fit_rows.append(["Eq. 13 as printed, predicting the YADE angles", len(d), f"{paper.r2(d['phi'], p13):.3f}",
-                         "-", "-", "-", f"{np.sqrt(np.mean((d['phi'] - p13) ** 2)):.2f}"])
+    if s["fit"] is None:
+        return lines + [s["why"], ""]
+    f = s["fit"]
+    lines += [f"Fitted on n = {f['n']} runs; {len(f['term_names'])} terms kept.", "", "```",
+              "YADE (this project):", _matrix(f["matrix"], "Phi_YADE"), ""]
+    if with_paper:
+        lines += ["Eq. 13 (paper, printed):", _matrix(p["printed"], "Phi_DEM"), "",
+                  "Refit of the paper's Table 2 by the same procedure"
+                  + (f" ({runs_text(removed)} excluded)" if removed else "") + ":",
+                  _matrix(p["refit"]["matrix"], "Phi_T2")]
+    else:
+        lines.pop()
+    lines += ["```", ""]
+    lines += [f"X = ({study.factor_keys[0]}, ..., {study.factor_keys[-1]})' coded; B symmetric, off-diagonal entries "
+              "are half the interaction coefficients.", ""]
+    if with_paper:
+        lines += _coef_table(a) + [""]
+    fit_rows = [_fit_row("YADE fit (this project)", f)]
+    if with_paper:
+        pr, cf = p["printed"], p["refit"]
+        claimed = f" (claimed {pr['r2_claimed']})" if pr["r2_claimed"] is not None else ""
+        fit_rows += [[f"Eq. 13 as printed, on Table 2 ({pr['n_table']} runs)", pr["n_table"],
+                      f"{pr['r2_on_table']:.3f}{claimed}", "-", "-", "-", "-"],
+                     _fit_row("refit of Table 2", cf)]
+    if s["kept"] is not None:
+        kf = s["kept"]
+        back = ", ".join(str(r) for r in s["removed_here"])
+        fit_rows.insert(1, _fit_row(f"YADE fit with run {back} kept ({len(kf['term_names'])} terms: "
+                                    f"{', '.join(kf['term_names']) or 'intercept only'})", kf))
+    if with_paper and s.get("printed_on_runs"):
+        e = s["printed_on_runs"]
+        fit_rows.append(["Eq. 13 as printed, predicting the YADE angles", e["n"], f"{e['r2']:.3f}",
+                         "-", "-", "-", f"{e['rmse']:.2f}"])
     lines += md_table(["model", "n", "R2", "adj. R2", "pred. R2 (PRESS)", "lack of fit p", "RMSE [deg]"],
                       fit_rows, "lrrrrrr")
-    lines += ["", "Lack of fit: F test against pure error from the two centre runs (1 df), '-' when not estimable.",
-              ""]
-    return lines + section_ranking(c)
+    n_c = int(study.design["n_center"])
+    lines += ["", f"Lack of fit: F test against pure error from the {_words(n_c)} centre runs ({n_c - 1} df), '-' "
+              "when not estimable.", ""]
+    return lines + section_ranking(a, study)
 
 
-def section_ranking(c: Context) -> list[str]:
-    f = c.surface.fit
-    t = sorted(((k, v) for k, v in f.tvalues().items() if k != "Intercept"), key=lambda kv: -abs(kv[1]))
-    rank = factor_ranking(f)
+def section_ranking(a: dict, study: Study) -> list[str]:
+    f, p = a["surface"]["fit"], a["paper"]
+    t, rank = f["t_sorted"], f["ranking"]
     lines = ["### Significant factors, ranked by |t|", ""]
     if not t:
-        return lines + [f"No term is significant at p <= {ALPHA:g}: the reduced model is the mean alone, so this "
-                        "data cannot confirm the paper's conclusion that static and rolling friction dominate.", ""]
+        claim = (f", so this data cannot confirm the paper's conclusion that {_dominant_text(study, p, 'paren')} "
+                 "dominate" if p and p["dominant_factors"] else "")
+        return lines + [f"No term is significant at p <= {ALPHA:g}: the reduced model is the mean alone{claim}.", ""]
     lines += md_table(["rank", "factor", "parameter", "largest |t|", "in term"],
-                      [[i + 1, f_, c.study.factor(f_).name, f"{v:.2f}", f"`{k}`"] for i, (f_, v, k) in enumerate(rank)])
+                      [[i + 1, f_, study.factor(f_).name, f"{v:.2f}", f"`{k}`"] for i, (f_, v, k) in enumerate(rank)])
     lines += ["", "Terms of the reduced model by |t|: " + ", ".join(f"`{k}` ({v:+.2f})" for k, v in t) + ".", ""]
     top = {r[0] for r in rank[:2]}
-    dominant = set(c.study.paper["dominant_factors"])
-    verdict = ("agrees with" if top == dominant else
-               "partly agrees with" if top & dominant else "does not agree with")
-    lines += [f"The two dominant factors here are {' and '.join(sorted(top))}: this {verdict} the paper's conclusion "
-              "that static friction (x3) and rolling friction (x4) are the parameters that most influence the "
-              "angle.", ""]
+    if p and p["dominant_factors"]:
+        dominant = set(p["dominant_factors"])
+        verdict = ("agrees with" if top == dominant else
+                   "partly agrees with" if top & dominant else "does not agree with")
+        lines += [f"The two dominant factors here are {' and '.join(sorted(top))}: this {verdict} the paper's "
+                  f"conclusion that {_dominant_text(study, p, 'paren')} are the parameters that most influence the "
+                  "angle.", ""]
+    else:
+        lines += [f"The two dominant factors here are {' and '.join(sorted(top))}.", ""]
     return lines
 
 
-def section_calibration(c: Context, n_starts: int) -> tuple[list[str], object]:
-    lines = [f"## Calibrated parameter sets (surface = {c.target:g} deg)", ""]
-    if c.surface.fit is None:
-        return lines + ["Not available: no response surface was fitted.", ""], None
-    cal = calibrate(c.surface.fit, c.target, "alpha", n_starts, c.study.seed, check_runs=tuple(c.study.paper["best_runs"]),
-                    study=c.study)
-    if not cal.reachable:
-        return lines + [f"No parameter set inside |x_i| <= {cal.bound:.3f} is predicted to give {c.target:g} deg.",
-                        ""], cal
-    keys = c.study.factor_keys
-    names = [f.name for f in c.study.factors]
+def section_calibration(a: dict, study: Study) -> list[str]:
+    target = a["target_deg"]
+    lines = [f"## Calibrated parameter sets (surface = {target:g} deg)", ""]
+    cal = a["calibration"]
+    if cal is None:
+        return lines + ["Not available: no response surface was fitted.", ""]
+    if not cal["reachable"]:
+        return lines + [f"No parameter set inside |x_i| <= {cal['bound']:.3f} is predicted to give {target:g} deg.",
+                        ""]
+    keys = study.factor_keys
+    names = [f.name for f in study.factors]
 
-    def rows(df: pd.DataFrame, top: int):
-        out = []
-        for r in df.head(top).itertuples():
-            out.append([" ".join(f"{getattr(r, k):+.3f}" for k in keys)] +
-                       [f"{getattr(r, n):.4g}" for n in names] +
-                       [f"{r.distance:.3f}", f"{r.pred:.2f}", f"[{r.pi_low:.1f}, {r.pi_high:.1f}]"])
-        return out
+    def rows(sets: list[dict]):
+        return [[" ".join(f"{r[k]:+.3f}" for k in keys)] + [f"{r[n]:.4g}" for n in names] +
+                [f"{r['distance']:.3f}", f"{r['pred']:.2f}", f"[{r['pi_low']:.1f}, {r['pi_high']:.1f}]"] for r in sets]
 
-    head = ["x1..x5 (coded)"] + [f"{f.name} [{f.unit}]" for f in c.study.factors] + ["|x|", "pred [deg]", "95 % PI"]
-    lines += [f"Search box |x_i| <= {cal.bound:.3f} (coded), {n_starts} random starts (seed {c.study.seed}). "
+    head = [f"{_xs(study)} (coded)"] + [f"{f.name} [{f.unit}]" for f in study.factors] + ["|x|", "pred [deg]",
+                                                                                          "95 % PI"]
+    lines += [f"Search box |x_i| <= {cal['bound']:.3f} (coded), {cal['n_starts']} random starts (seed {cal['seed']}). "
               "Closest to the design centre (local minima of |x| on the level set):", ""]
-    lines += md_table(head, rows(cal.nearest, 5)) + ["", "Narrowest 95 % prediction interval on the level set:", ""]
-    lines += md_table(head, rows(cal.narrowest, 3)) + [""]
-    if len(cal.checks):
-        lines += ["The paper's best runs (16, 20, 25) on this surface:", ""]
-        lines += md_table(["run", "YADE phi [deg]", "surface [deg]", "95 % PI", f"{c.target:g} in PI"],
-                          [[int(r.run), f"{r.phi:.2f}", f"{r.pred:.2f}", f"[{r.pi_low:.1f}, {r.pi_high:.1f}]",
-                            "yes" if r.target_in_pi else "no"] for r in cal.checks.itertuples()]) + [""]
-    return lines, cal
+    lines += md_table(head, rows(cal["nearest"])) + ["", "Narrowest 95 % prediction interval on the level set:", ""]
+    lines += md_table(head, rows(cal["narrowest"])) + [""]
+    if cal["checks"]:
+        best = ", ".join(map(str, study.paper["best_runs"]))
+        lines += [f"The paper's best runs ({best}) on this surface:", ""]
+        lines += md_table(["run", "YADE phi [deg]", "surface [deg]", "95 % PI", f"{target:g} in PI"],
+                          [[r["run"], f"{r['phi']:.2f}", f"{r['pred']:.2f}", f"[{r['pi_low']:.1f}, {r['pi_high']:.1f}]",
+                            "yes" if r["target_in_pi"] else "no"] for r in cal["checks"]]) + [""]
+    return lines
 
 
-def _confirm_rows(c: Context, conf: pd.DataFrame, fit) -> list[list[str]]:
-    rows = []
-    for _, r in conf.iterrows():
+def _confirm_rows(rows: list[dict]) -> list[list[str]]:
+    out = []
+    for r in rows:
         if r["status"] == "missing" or not np.isfinite(r["phi"]):
-            rows.append([r["description"], r["status"], "-", "-", "-", "-", r["reason"] or "-"])
+            out.append([r["description"], r["status"], "-", "-", "-", "-", r["reason"] or "-"])
             continue
-        if fit is not None:
-            pi = prediction_interval(fit, pd.DataFrame([r[c.study.factor_keys]]).astype(float))
-            pred = f"{pi['pred'].iloc[0]:.2f} [{pi['pi_low'].iloc[0]:.1f}, {pi['pi_high'].iloc[0]:.1f}]"
-            inside = "yes" if pi["pi_low"].iloc[0] <= r["phi"] <= pi["pi_high"].iloc[0] else "no"
+        if r["pred"] is not None:
+            pred = f"{r['pred']:.2f} [{r['pi_low']:.1f}, {r['pi_high']:.1f}]"
+            inside = "yes" if r["in_pi"] else "no"
         else:
             pred, inside = "no surface", "-"
-        rows.append([r["description"], r["status"], f"{r['phi']:.2f} ± {_f(r['phi_sd'])}",
-                     f"{r['phi'] - c.target:+.2f}", pred, inside, r["reason"] or "-"])
-    return rows
+        out.append([r["description"], r["status"], f"{r['phi']:.2f} ± {_f(r['phi_sd'])}",
+                    f"{r['delta']:+.2f}", pred, inside, r["reason"] or "-"])
+    return out
 
 
-def _replicate_lines(c: Context, conf: pd.DataFrame) -> list[str]:
+def _replicate_lines(a: dict) -> list[str]:
     """The mean of each set's replicates (confirmKK, confirmKKr02, ...) and its standard error, when a set
     has more than one run."""
-    means = results.replicate_means(conf)
-    means = means[means["n"] > 1]
-    if not len(means):
+    means = a["confirmation"]["replicates"]
+    if not means:
         return []
-    rows = [[f"set {int(m.set)}", str(int(m.n)), f"{m.phi_mean:.2f}", f"{m.phi_se:.2f}", f"{m.phi_se_runs:.2f}",
-             f"{m.phi_mean - c.target:+.2f}", f"{m.run_se_mean:.2f}"] for m in means.itertuples()]
+    rows = [[f"set {m['set']}", str(m["n"]), f"{m['phi_mean']:.2f}", f"{m['phi_se']:.2f}", f"{m['phi_se_runs']:.2f}",
+             f"{m['delta']:+.2f}", f"{m['run_se_mean']:.2f}"] for m in means]
     return ["Replicates of a set differ only in seed (fill and sampling): their mean, and two standard errors of "
             "that mean: from their spread (sd / sqrt(n); fill-to-fill and sampling together, itself uncertain "
             "with few runs) and from the runs' own SEs (sqrt(sum SE_i^2) / n; sampling alone). Judge the mean "
             "by the larger.", ""] + \
         md_table(["set", "runs", "mean phi [deg]", "SE of mean, spread [deg]", "SE of mean, runs' SEs [deg]",
-                  f"mean - {c.target:g}", "mean run SE [deg]"], rows, "lrrrrrr") + [""]
+                  f"mean - {a['target_deg']:g}", "mean run SE [deg]"], rows, "lrrrrrr") + [""]
 
 
-def section_confirmation(c: Context) -> list[str]:
-    conf = results.confirmation_runs(c.study.directory, c.preset, c.target)
-    heads = ["run", "status", "YADE phi [deg]", f"phi - {c.target:g}", "surface prediction [95 % PI]", "in PI",
+def section_confirmation(a: dict) -> list[str]:
+    target, c = a["target_deg"], a["confirmation"]
+    heads = ["run", "status", "YADE phi [deg]", f"phi - {target:g}", "surface prediction [95 % PI]", "in PI",
              "flags"]
     lines = ["## Confirmation runs", ""]
-    if not len(conf):
-        lines += [f"No confirmation run has been done yet: there is no `runs/{c.preset}/confirmNN/` folder. "
+    if not c["confirm"]:
+        lines += [f"No confirmation run has been done yet: there is no `runs/{a['preset']}/confirmNN/` folder. "
                   "A calibrated set above is a prediction of the surface, not yet a checked result.", ""]
     else:
-        lines += md_table(heads, _confirm_rows(c, conf, c.surface.fit), "lllrlcl") + [""]
-        lines += _replicate_lines(c, conf)
-    tr = results.confirmation_runs(c.study.directory, c.preset, c.target, prefix="transfer")
-    if len(tr):
+        lines += md_table(heads, _confirm_rows(c["confirm"]), "lllrlcl") + [""]
+        lines += _replicate_lines(a)
+    if c["transfer"]:
+        removed = a["paper"]["removed_runs"]
+        which = f"EDEM, {runs_text(removed)} excluded" if removed else "EDEM"
         lines += ["### EDEM's calibration carried into YADE (`make transfer`)", "",
-                  "The set(s) calibrated on the refit of the paper's Table 2 (EDEM, run 21 excluded) at "
-                  f"{c.target:g} deg, simulated with this preset's YADE model: the angle YADE gives with the "
+                  f"The set(s) calibrated on the refit of the paper's Table 2 ({which}) at "
+                  f"{target:g} deg, simulated with this preset's YADE model: the angle YADE gives with the "
                   "parameters EDEM's study would recommend. Prediction = the Table 2 refit's.", ""]
-        lines += md_table(heads, _confirm_rows(c, tr, c.comparison.refit), "lllrlcl") + [""]
+        lines += md_table(heads, _confirm_rows(c["transfer"]), "lllrlcl") + [""]
     return lines
 
-# ----------------------------------------------------------------------------- residual diagnosis
-DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's default)
-DIAG_MC = 4000         # its draws (the CLI's default)
+
+def section_sequential(a: dict, study: Study) -> list[str]:
+    """The sequential calibration (``make calibrate``) when it has a record beside the report
+    (analysis.report.calibration_report)."""
+    rec = a["sequential"]
+    if rec is None:
+        return []
+    names = {f.key: f.name for f in study.factors}
+    return (["## Sequential calibration (`make calibrate`)", "",
+             "Page: [calibration.md](calibration.md); map of the family, the regime boundary and every run: "
+             "[calibration.png](calibration.png).", ""] + calibration_report.markdown(rec, names))
 
 
-def diagnosis_frame(df: pd.DataFrame, factors: list[str], exclude: Sequence[int] | None = None) -> pd.DataFrame:
-    """Runs to diagnose (run, x.., phi), with ``order`` = the order they were run in.
-
-    Run order is the rank of each summary's date (ties: run id) among the runs kept. ``exclude``:
-    run ids left out (default: failed runs and runs without an angle, as in :func:`fit_surface`)."""
-    excl = list(results.fit_exclusions(df)) if exclude is None else list(exclude)
-    d = df[~df["run"].isin(excl)].copy()
-    d = d.sort_values(["date", "run"], kind="stable")
-    d["order"] = np.arange(1, len(d) + 1, dtype=float)
-    return d.sort_values("run")[["run"] + factors + ["phi", "order"]].reset_index(drop=True)
-
-
-def _diag_row(label: str, rep: dict) -> list:
-    e, b, a = rep["effect"], rep["baseline"], rep["augmented"]
+def _diag_row(r: dict) -> list:
+    e, b, a = r["effect"], r["baseline"], r["augmented"]
     what = e["kind"] + (f" {', '.join(e['factors'])}" if e.get("factors") else "") \
         + (f" (run {', '.join(map(str, e['runs']))})" if e.get("runs") else "") \
         + (f" at {e['level']:+.3g}" if e.get("level") is not None else "")
-    return [label, rep["n_runs"], what, _p(e.get("p_value")), f"{b['rmse']:.2f} -> {a['rmse']:.2f}",
+    return [r["label"], r["n_runs"], what, _p(e.get("p_value")), f"{b['rmse']:.2f} -> {a['rmse']:.2f}",
             f"{b['loo_rmse']:.2f} -> {a['loo_rmse']:.2f}", f"{b['max_abs']:.2f} -> {a['max_abs']:.2f}"]
 
 
-def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
-    """``analysis diagnose`` on the YADE runs beside the same search on the paper's Table 2.
-
-    Writes ``diagnosis.json`` (and ``residuals_before_after.png``) into the report folder when
-    enough runs exist for the full quadratic to be fitted and tested."""
-    k = len(c.study.factor_keys)
-    need = min_runs(k)
+def section_diagnosis(a: dict) -> list[str]:
+    """``analysis diagnose`` on the YADE runs beside the same search on the paper's Table 2."""
+    dg = a["diagnosis"]
     lines = ["## Residual diagnosis: what the quadratic cannot hold", "",
              "`python3 -m analysis diagnose` on the runs the surface is fitted on (run order = the order the runs "
              "finished): the full quadratic with the paper's elimination, then a search of its residuals for a "
@@ -395,93 +392,29 @@ def section_diagnosis(c: Context, with_figures: bool = True) -> list[str]:
              "aliases with a model term, each by an added-variable t test calibrated by Monte Carlo to a "
              "family-wise error of 5 %; the winner is added only if the leave-one-out RMSE drops. Errors in deg, "
              "before -> after, on the same runs.", ""]
-    t2 = c.table2[["run"] + c.study.factor_keys + ["phi"]].copy()
-    rows = [_diag_row("paper's Table 2 (EDEM), all runs", run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED,
-                                                                         where="table2.csv")[0]),
-            _diag_row("paper's Table 2, run 21 excluded", run_diagnosis(t2, "phi", tuple(c.study.paper["removed_runs"]), 0.05,
-                                                                        DIAG_MC, DIAG_SEED, where="table2.csv")[0])]
-    fitted = diagnosis_frame(c.df, c.study.factor_keys, list(c.surface.excluded))
-    everything = diagnosis_frame(c.df, c.study.factor_keys)
-    sets = [("diagnosis", fitted, f"YADE (this project, preset `{c.preset}`), the runs the surface is fitted on")]
-    if len(everything) > len(fitted):
-        back = run_ranges(sorted(set(everything["run"]) - set(fitted["run"])))
-        sets.append(("diagnosis_all_runs", everything, f"YADE, all runs (run {back} kept)"))
-    why, reps = "", {}
-    for stem, d, label in sets:
-        if len(d) < need:
-            continue
-        try:
-            rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {c.preset}")
-        except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
-            why = why or str(exc)
-            continue
-        rep["data"] = f"results.csv (preset {c.preset}, {len(d)} runs: {run_ranges(list(d['run']))})"
-        rows.insert(len(reps), _diag_row(label, rep))
-        reps[stem] = rep
-        run_files.write_text_atomic(str(c.out / f"{stem}.json"), run_files.report_json(rep))
-        if stem == "diagnosis" and with_figures:
-            c.figures["diagnosis"] = os.path.basename(diagnosis_residuals_figure(str(c.out), rep, ctx)[0])
-    stale = [f"{stem}.json" for stem in ("diagnosis", "diagnosis_all_runs") if stem not in reps]
-    for name in stale + (["residuals_before_after.png"] if "diagnosis" not in reps else []):
-        (c.out / name).unlink(missing_ok=True)              # from an earlier report of another run set
     lines += md_table(["data", "n", "effect found", "p (family-wise)", "RMSE", "leave-one-out RMSE", "max abs residual"],
-                      rows, "lrllrrr")
-    mine = reps.get("diagnosis")
+                      [_diag_row(r) for r in dg["rows"]], "lrllrrr")
+    mine = dg["mine"]
     if mine is None:
+        why, need, k = dg["why"], dg["need"], dg["k"]
         lines += ["", (f"The YADE runs are not diagnosed yet: {why}." if why else
-                       f"The YADE runs are not diagnosed yet: {len(fitted)} usable runs, the search needs at least "
+                       f"The YADE runs are not diagnosed yet: {dg['n_fitted']} usable runs, the search needs at least "
                        f"{need} (the full quadratic in {k} factors has {need - 2} coefficients)."), ""]
         return lines
     e = mine["effect"]
     lines += ["", f"YADE: {e.get('detail', e['kind'])}.", "",
               "Candidates tested (best of each kind): " + "; ".join(
-                  f"{s['kind']} {s['best']['name']} p = {_p(s['p_family'])}" for s in mine["candidates"] if "best" in s)
+                  f"{c['kind']} {c['best']} p = {_p(c['p_family'])}" for c in mine["candidates"])
               + ". Full record: [diagnosis.json](diagnosis.json).", ""]
-    if "diagnosis_all_runs" in reps:
-        a = reps["diagnosis_all_runs"]["effect"]
-        lines += [f"YADE, all runs: {a.get('detail', a['kind'])}. Record: "
+    if dg["all_runs"] is not None:
+        e = dg["all_runs"]["effect"]
+        lines += [f"YADE, all runs: {e.get('detail', e['kind'])}. Record: "
                   "[diagnosis_all_runs.json](diagnosis_all_runs.json).", ""]
     return lines
 
 
-def _picks(c: Context) -> list[tuple[str, int, float, Path | None]]:
-    d = c.df[np.isfinite(c.df["phi"]) & c.df["status"].isin(["ok", "inconsistent"])].copy()
-    if not len(d):
-        return []
-    d["err"] = (d["phi"] - c.target).abs()
-    d = d.sort_values("err")
-    k = 2 if len(d) >= 4 else 1
-    best, worst = d.head(k), d.tail(k).iloc[::-1]
-    out = []
-    for label, part in (("best", best), ("worst", worst)):
-        for r in part.itertuples():
-            png = c.study.directory / r.folder / "cross_section.png"
-            out.append((label, int(r.run), float(r.phi), png if png.is_file() else None))
-    return out
-
-
-def make_figures(c: Context) -> None:
-    out = c.out
-    names = {f.key: f.name for f in c.study.factors}
-    p = parity_edem(c.m, out / "parity_yade_edem.png", c.target)
-    if p:
-        c.figures["parity"] = p.name
-    if c.surface.fit is not None:
-        c.figures["pareto"] = figures.pareto(c.surface.full, out / "pareto_full_quadratic.png", ALPHA,
-                                             title=f"Pareto, full quadratic on the YADE runs (n = {c.surface.full.n})").name
-        if c.surface.fit.term_names:
-            c.figures["contour"] = figures.contour(c.surface.fit, out / "contour.png", c.target, names=names).name
-        c.figures["fit_parity"] = figures.parity(c.surface.fit, out / "fit_parity.png", c.target).name
-    picks = _picks(c)
-    p = cross_section_sheet(picks, out / "cross_sections_best_worst.png", c.target)
-    if p:
-        c.figures["cross"] = p.name
-        c.figures["_picks"] = picks
-    c.figures["timeseries"] = timeseries_sheet(c.df, c.study.directory, out / "timeseries_all_runs.png", c.target).name
-
-
-def section_figures(c: Context) -> list[str]:
-    F = c.figures
+def section_figures(a: dict, study: Study, F: dict[str, str], out: Path) -> list[str]:
+    target = a["target_deg"]
     lines = ["## Figures", ""]
     if "parity" in F:
         lines += [f"![YADE vs EDEM per run]({F['parity']})", "",
@@ -490,16 +423,17 @@ def section_figures(c: Context) -> list[str]:
         lines += [f"![Pareto]({F['pareto']})", "", "Standardized effects |t| of the full quadratic (before "
                   f"elimination); dashed = t critical at p = {ALPHA:g}.", ""]
     if "contour" in F:
-        pair = most_significant_factors(c.surface.fit, 2)
+        pair = a["surface"]["fit"]["most_significant"]
         lines += [f"![contour]({F['contour']})", "", f"Reduced surface over the two dominant factors here "
-                  f"({', '.join(pair)}), the others at 0; red = the {c.target:g} deg contour.", ""]
+                  f"({', '.join(pair)}), the others at 0; red = the {target:g} deg contour.", ""]
     if "fit_parity" in F:
         lines += [f"![fit parity]({F['fit_parity']})", "", "Reduced surface vs the YADE angles it was fitted on.", ""]
     if "cross" in F:
-        picks = F["_picks"]
-        links = ", ".join(f"[run {run}]({os.path.relpath(png, c.out)})" for _, run, _, png in picks if png)
+        links = ", ".join(f"[run {p['run']}]({os.path.relpath(study.directory / p['png'], out)})"
+                          for p in a["picks"] if p["png"])
+        like = ", like the paper's Figure 2" if a["paper"] else ""
         lines += [f"![cross sections]({F['cross']})", "",
-                  f"Cross-sections at the end of the run, like the paper's Figure 2: (a) closest to {c.target:g} deg, "
+                  f"Cross-sections at the end of the run{like}: (a) closest to {target:g} deg, "
                   f"(b) farthest. Originals: {links or 'none'}.", ""]
     if "diagnosis" in F:
         lines += [f"![residual diagnosis]({F['diagnosis']})", "", "Residuals of the quadratic (open circles) and "
@@ -512,12 +446,103 @@ def section_figures(c: Context) -> list[str]:
     return lines
 
 
-ESTIMATORS = ("free_surface", "end_wall", "projected_image", "time_averaged")
+def section_inside_runs(a: dict, F: dict[str, str]) -> list[str]:
+    """Runs that carry frames: their animation, flow figure and angle estimators, one table row each."""
+    ins = a["inspection"]
+    if ins is None:
+        return []
+    rows = []
+    for r in ins["rows"]:
+        e = r["estimators"]
+
+        def deg(name):
+            v = e.get(name)
+            return "-" if v is None else f"{v:.2f}"
+        links = ", ".join(f"[{name}]({r['folder']}/{f})" for name, f in r["figures"]) if r["figures"] else \
+            f"`python3 -m analysis inspect --run {r['run_folder']}`"
+        depth, vel = r["depth_dp"], r["surface_velocity"]
+        rows.append([str(r["run"]), deg("free_surface"), deg("end_wall"), deg("projected_image"), deg("time_averaged"),
+                     "-" if depth is None else f"{depth:.2f}", "-" if vel is None else f"{vel:.3f}",
+                     f"{r['wall']:.2f}", links])
+    lines = ["## Inside the runs", "",
+             "Runs that carry frames (`frames.npz`): the angle by four estimators on the measuring frames "
+             "(`analysis/model/angle_methods.py`; free_surface is the reported one, docs/angle_measurement.md), the "
+             "flowing layer's depth at mid-chord in particle diameters, the surface velocity [m/s] and the wall "
+             "layer's rotation over the drum's (`analysis/model/flow_field.py`), with each run's velocity figure and "
+             "animation where they have been made: they are not kept in git (a few seconds a run to rebuild: "
+             "`python3 -m analysis inspect --run runs/<preset>/runNN`, or this report with its figures).", ""]
+    lines += md_table(["run", "free_surface", "end_wall", "projected_image", "time_averaged", "layer [d_p]",
+                       "surface v", "wall", "figures"], rows, "rrrrrrrrl")
+    if "estimators" in F:
+        vs = " and EDEM's angle of the same design line (black)" if a["paper"] else ""
+        lines += ["", f"![angle estimators per run]({F['estimators']})", "",
+                  "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
+                  f"time-averaged interface is one value){vs}."]
+    return lines + [""] + _estimator_lines(ins["table"])
 
 
-def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path) -> Path:
-    """The four angle estimators of each run (points, bars = SE) beside EDEM's angle of the same design
-    line (black bar); ``per_run``: (run, inspect.json's 'estimators', EDEM phi or NaN)."""
+def _estimator_lines(t: dict | None) -> list[str]:
+    """Each estimator against EDEM on the runs consistent in both codes, and its ranking of the runs against
+    the reported one's (analysis.stats.estimator_comparison)."""
+    if t is None:
+        return []
+    rows = [[r["estimator"], str(r["n_consistent"]), _f(r["bias_deg"], "+.2f"), _f(r["rmse_deg"]),
+             _f(r["offset_from_reference_deg"], "+.2f"), _f(r["rank_correlation"], ".3f")] for r in t["rows"]]
+    return ["Each estimator against EDEM on the runs consistent in both codes, its mean offset from the reported "
+            "free_surface reading and Spearman's rank correlation with it over every run read "
+            f"({t['n_runs']} runs; spread between the estimators {t['spread_min']:.2f}-{t['spread_max']:.2f} "
+            f"deg, median {t['spread_median']:.2f}):", ""] + \
+        md_table(["estimator", "runs vs EDEM", "bias [deg]", "RMSE [deg]", "offset from free_surface [deg]",
+                  "rank correlation"], rows, "lrrrrr") + [""]
+
+
+def section_provenance(a: dict) -> list[str]:
+    pv = a["provenance"]
+
+    def join(v: list[str]) -> str:
+        return ", ".join(v) or "-"
+
+    lines = ["## Provenance", ""]
+    if pv["n_finished"]:
+        dates, wall = pv["dates"], pv["wall_time_s"]
+        rows = [["preset", a["preset"]], ["study seed", str(pv["study_seed"])],
+                ["run seeds", join(pv["seeds"]).replace(".0", "")],
+                ["YADE version", join(pv["yade_versions"])], ["dates", f"{dates[0]} .. {dates[1]}" if dates else "-"],
+                ["hosts", join(pv["hosts"])], ["machine", join(pv["machines"])],
+                ["threads per run", join(pv["threads"]).replace(".0", "")],
+                ["particles", join(pv["particles"]).replace(".0", "")],
+                ["time step dt [s]", f"{pv['dt'][0]:.3g} .. {pv['dt'][1]:.3g}"],
+                ["steps, total", f"{pv['steps']:,}"],
+                ["wall time, total", f"{wall:.0f} s ({wall / 3600:.2f} h) over {pv['n_finished']} runs"]]
+        lines += md_table(["item", "value"], rows, "ll")
+    else:
+        lines += ["No finished run yet."]
+    bad = pv["missing_or_failed"]
+    if bad:
+        lines += ["", "Missing or failed runs:", ""]
+        lines += [f"- run {r['run']}: {r['status']}: {r['reason'] or '-'}" for r in bad]
+    paper = (" The paper-only comparison (Eq. 13 vs its own Table 2) is in `report/paper/`." if a["paper"] else "")
+    lines += ["", f"Collected table: [results.csv](results.csv).{paper}", ""]
+    return lines
+
+
+def render(a: dict, study: Study, figures_made: dict[str, str], out: str | Path) -> str:
+    """``report.md`` from the analysis record ``a`` (analysis.results.preset_analysis), the study and the names of
+    the figures in the report folder ``out``; computes nothing."""
+    out = Path(out)
+    md = (section_header(a, study) + section_answers(a, study) + section_table2(a, study) + section_surface(a, study)
+          + section_calibration(a, study) + section_confirmation(a) + section_sequential(a, study)
+          + section_diagnosis(a) + section_figures(a, study, figures_made, out) + section_inside_runs(a, figures_made)
+          + section_provenance(a))
+    return "\n".join(md)
+
+
+# ----------------------------------------------------------------------------- figures
+def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path, reference: str | None = "EDEM (Table 2)") \
+        -> Path:
+    """The four angle estimators of each run (points, bars = SE) beside the paper's angle of the same design
+    line (black bar, ``reference`` its legend); ``per_run``: (run, {estimator: {mean_deg, se_deg}}, paper's phi or
+    NaN)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(per_run) + 2.5), 3.6))
     colours = {"free_surface": "tab:blue", "end_wall": "tab:red", "projected_image": "tab:green",
@@ -530,7 +555,7 @@ def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path) -> Pat
             ax.errorbar(i + (j - 1.5) * 0.14, e["mean_deg"], yerr=e.get("se_deg") or 0.0, fmt="o", ms=4,
                         color=colours[name], capsize=2, label=name if i == 0 else None)
         if math.isfinite(edem):
-            ax.plot([i - 0.32, i + 0.32], [edem, edem], color="black", lw=1.6, label="EDEM (Table 2)" if i == 0 else None)
+            ax.plot([i - 0.32, i + 0.32], [edem, edem], color="black", lw=1.6, label=reference if i == 0 else None)
     ax.set_xticks(range(len(per_run)), [str(r) for r, _, _ in per_run])
     ax.set_xlabel("run")
     ax.set_ylabel("dynamic angle of repose [deg]")
@@ -540,150 +565,68 @@ def estimators_figure(per_run: list[tuple[int, dict, float]], path: Path) -> Pat
     return _save(fig, path)
 
 
-def section_inside_runs(c: Context, with_figures: bool = True) -> list[str]:
-    """Runs that carry frames: their animation, flow figure and angle estimators (analysis.report.run_inspection,
-    made here when missing or older than the run's frames, if ``with_figures``), one table row each."""
-    rows, per_run, readings = [], [], []
-    edem = dict(zip(c.table2["run"].astype(int), c.table2["phi"].astype(float)))
-    star = dict(zip(c.table2["run"].astype(int), c.table2["inconsistent"].astype(int)))
-    for r in c.df.itertuples():
-        run_dir = str(c.study.directory / r.folder)
-        if r.status in ("missing", "failed") or not os.path.exists(os.path.join(run_dir, "frames.npz")):
-            continue
-        out = default_out(run_dir, c.preset) if c.out == c.study.directory / "report" / c.preset \
-            else str(c.out / "inspect" / os.path.basename(run_dir))
-        if with_figures and not is_current(run_dir, out):
-            inspect_run(run_dir, out)
-        js = os.path.join(out, "inspect.json")
-        if not os.path.exists(js):
-            continue
-        with open(js, encoding="utf-8") as f:
-            res = json.load(f)
-        e, fl = res["estimators"], res["flow"]
-        per_run.append((int(r.run), e, edem.get(int(r.run), math.nan)))
-        readings.append({"run": int(r.run), **{k: (e.get(k) or {}).get("mean_deg", math.nan) for k in ESTIMATORS},
-                         "edem": edem.get(int(r.run), math.nan),
-                         "consistent": r.status == "ok" and not star.get(int(r.run), 0)})
-
-        def deg(name):
-            v = e.get(name, {}).get("mean_deg")
-            return "-" if v is None else f"{v:.2f}"
-        rel = os.path.relpath(out, c.out)
-        made = [(name, f) for name, f in (("flow", "flow.png"), ("animation", "animation.gif"))
-                if os.path.exists(os.path.join(out, f))]
-        links = ", ".join(f"[{name}]({rel}/{f})" for name, f in made) if made else \
-            f"`python3 -m analysis inspect --run {os.path.relpath(run_dir, c.study.directory)}`"
-        depth = fl.get("flowing_layer_depth_dp")
-        vel = fl.get("surface_velocity_m_s")
-        rows.append([str(int(r.run)), deg("free_surface"), deg("end_wall"), deg("projected_image"), deg("time_averaged"),
-                     "-" if depth is None else f"{depth:.2f}", "-" if vel is None else f"{vel:.3f}",
-                     f"{fl.get('wall_rotation_ratio', float('nan')):.2f}", links])
-    if not rows:
-        return []
-    lines = ["## Inside the runs", "",
-             "Runs that carry frames (`frames.npz`): the angle by four estimators on the measuring frames "
-             "(`analysis/model/angle_methods.py`; free_surface is the reported one, docs/angle_measurement.md), the "
-             "flowing layer's depth at mid-chord in particle diameters, the surface velocity [m/s] and the wall "
-             "layer's rotation over the drum's (`analysis/model/flow_field.py`), with each run's velocity figure and "
-             "animation where they have been made: they are not kept in git (a few seconds a run to rebuild: "
-             "`python3 -m analysis inspect --run runs/<preset>/runNN`, or this report with its figures).", ""]
-    lines += md_table(["run", "free_surface", "end_wall", "projected_image", "time_averaged", "layer [d_p]",
-                       "surface v", "wall", "figures"], rows, "rrrrrrrrl")
-    if with_figures:
-        estimators_figure(per_run, c.out / "estimators.png")
-    if (c.out / "estimators.png").exists():
-        lines += ["", "![angle estimators per run](estimators.png)", "",
-                  "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
-                  "time-averaged interface is one value) and EDEM's angle of the same design line (black)."]
-    return lines + [""] + _estimator_lines(pd.DataFrame(readings))
+def draw_figures(pa: PresetAnalysis, study: Study, out: Path) -> dict[str, str]:
+    """The report's PNGs into ``out`` from the analysis and the fits beside it; {key: file name}."""
+    a, F = pa.record, {}
+    names = {f.key: f.name for f in study.factors}
+    target = a["target_deg"]
+    if a["paper"]:
+        p = parity_edem(pa.merged, out / "parity_yade_edem.png", target)
+        if p:
+            F["parity"] = p.name
+    s = pa.surface
+    if s.fit is not None:
+        F["pareto"] = figures.pareto(s.full, out / "pareto_full_quadratic.png", ALPHA,
+                                     title=f"Pareto, full quadratic on the YADE runs (n = {s.full.n})").name
+        if s.fit.term_names:
+            F["contour"] = figures.contour(s.fit, out / "contour.png", target, names=names).name
+        F["fit_parity"] = figures.parity(s.fit, out / "fit_parity.png", target).name
+    picks = [(p["label"], p["run"], p["phi"], study.directory / p["png"] if p["png"] else None) for p in a["picks"]]
+    p = cross_section_sheet(picks, out / "cross_sections_best_worst.png", target)
+    if p:
+        F["cross"] = p.name
+    if "diagnosis" in pa.diagnoses:
+        rep, ctx = pa.diagnoses["diagnosis"]
+        F["diagnosis"] = os.path.basename(diagnosis_residuals_figure(str(out), rep, ctx)[0])
+    F["timeseries"] = timeseries_sheet(pa.runs, study.directory, out / "timeseries_all_runs.png", target).name
+    if a["inspection"] is not None:
+        per_run = [(r["run"], {k: {"mean_deg": r["estimators"][k], "se_deg": r["se"][k]} for k in ESTIMATORS},
+                    r["edem"]) for r in a["inspection"]["rows"]]
+        estimators_figure(per_run, out / "estimators.png")
+    return F
 
 
-def _estimator_lines(readings: pd.DataFrame) -> list[str]:
-    """Each estimator against EDEM on the runs consistent in both codes, and its ranking of the runs against
-    the reported one's (analysis.stats.estimator_comparison)."""
-    if len(readings) < 3:
-        return []
-    t = estimator_table(readings, ESTIMATORS)
-    spread = spread_per_run(readings.dropna(subset=list(ESTIMATORS)), ESTIMATORS)
-    rows = [[r.estimator, str(r.n_consistent), _f(r.bias_deg, "+.2f"), _f(r.rmse_deg), _f(r.offset_from_reference_deg, "+.2f"),
-             _f(r.rank_correlation, ".3f")] for r in t.itertuples()]
-    return ["Each estimator against EDEM on the runs consistent in both codes, its mean offset from the reported "
-            "free_surface reading and Spearman's rank correlation with it over every run read "
-            f"({int(t['n_runs'].iloc[0])} runs; spread between the estimators {spread.min():.2f}-{spread.max():.2f} "
-            f"deg, median {spread.median():.2f}):", ""] + \
-        md_table(["estimator", "runs vs EDEM", "bias [deg]", "RMSE [deg]", "offset from free_surface [deg]",
-                  "rank correlation"], rows, "lrrrrr") + [""]
-
-
-def section_provenance(c: Context) -> list[str]:
-    d = c.df[c.df["status"] != "missing"]
-
-    def uniq(col: str) -> str:
-        v = sorted({str(x) for x in d[col] if str(x) not in ("", "nan")})
-        return ", ".join(v) or "-"
-
-    lines = ["## Provenance", ""]
-    if len(d):
-        dates = sorted(x for x in d["date"] if x)
-        wall = float(np.nansum(d["wall_time_s"]))
-        rows = [["preset", c.preset], ["study seed", str(c.study.seed)], ["run seeds", uniq("seed").replace(".0", "")],
-                ["YADE version", uniq("yade_version")], ["dates", f"{dates[0]} .. {dates[-1]}" if dates else "-"],
-                ["hosts", uniq("host")], ["machine", uniq("machine")],
-                ["threads per run", uniq("threads").replace(".0", "")],
-                ["particles", uniq("n_particles").replace(".0", "")],
-                ["time step dt [s]", f"{np.nanmin(d['dt']):.3g} .. {np.nanmax(d['dt']):.3g}"],
-                ["steps, total", f"{int(np.nansum(d['steps'])):,}"],
-                ["wall time, total", f"{wall:.0f} s ({wall / 3600:.2f} h) over {len(d)} runs"]]
-        lines += md_table(["item", "value"], rows, "ll")
-    else:
-        lines += ["No finished run yet."]
-    bad = c.df[c.df["status"].isin(["missing", "failed"])]
-    if len(bad):
-        lines += ["", "Missing or failed runs:", ""]
-        lines += [f"- run {int(r.run)}: {r.status}: {r.reason or '-'}" for r in bad.itertuples()]
-    lines += ["", "Collected table: [results.csv](results.csv). The paper-only comparison (Eq. 13 vs its own "
-              "Table 2) is in `report/paper/`.", ""]
-    return lines
+def refresh_inspections(study: Study, preset: str, df: pd.DataFrame, out: Path) -> list[int]:
+    """Draw the inspection (analysis.report.run_inspection) of each run that carries frames and has none of its
+    present frames yet; the runs redone."""
+    done = []
+    for run, run_dir, folder in inspection_runs(study, preset, df, out):
+        if not inspection.is_current(run_dir, folder):
+            inspect_run(run_dir, folder)
+            done.append(run)
+    return done
 
 
 # ----------------------------------------------------------------------------- entry
-def build_context(study_dir: str | Path, preset: str, out_dir: str | Path | None = None) -> Context:
-    study = load_study(study_dir)
-    df = results.collect(study_dir, preset)
-    target = float(study.experiment["dynamic_angle_deg"])
-    table2 = load_table2(study)
+def write_report(study_dir: str | Path | Study, preset: str, out_dir: str | Path | None = None,
+                 n_starts: int = 100, with_figures: bool = True,
+                 runs: results.PresetRuns | None = None) -> Path:
+    """Write ``report.md`` (+ PNGs, results.csv, analysis.json, diagnosis*.json) for ``preset``; returns its path.
+    ``runs``: the preset's folders already read (analysis.results.runs_table.collect_preset), else read here."""
+    study = study_dir if isinstance(study_dir, Study) else load_study(study_dir)
+    runs = runs if runs is not None else results.collect_preset(study, preset)
     out = Path(out_dir) if out_dir else study.directory / "report" / preset
-    return Context(study, preset, df, merge_edem(df, table2), table2, target,
-                   fit_surface(df, study.factor_keys, paper_removed=tuple(study.paper["removed_runs"])),
-                   paper.compare(table2), out)
-
-
-def section_sequential(c: Context) -> list[str]:
-    """The sequential calibration (``make calibrate``) when it has a record beside the report: rendered from
-    ``calibration.json`` (analysis.report.calibration_report), nothing computed here."""
-    path = c.out / "calibration.json"
-    if not path.is_file():
-        return []
-    from analysis.report import calibration_report
-    rec = json.loads(path.read_text(encoding="utf-8"))
-    names = {f.key: f.name for f in c.study.factors}
-    return (["## Sequential calibration (`make calibrate`)", "",
-             "Page: [calibration.md](calibration.md); map of the family, the regime boundary and every run: "
-             "[calibration.png](calibration.png).", ""] + calibration_report.markdown(rec, names))
-
-
-def write_report(study_dir: str | Path, preset: str, out_dir: str | Path | None = None,
-                 n_starts: int = 100, with_figures: bool = True) -> Path:
-    """Write ``report.md`` (+ PNGs, results.csv) for ``preset``; returns the report path."""
-    c = build_context(study_dir, preset, out_dir)
-    c.out.mkdir(parents=True, exist_ok=True)
-    results.write_results(c.df, c.out / "results.csv")
+    out.mkdir(parents=True, exist_ok=True)
+    results.write_results(runs.design, out / "results.csv")
     if with_figures:
-        make_figures(c)
-    cal_lines, _ = section_calibration(c, n_starts)
-    md = (section_header(c) + section_answers(c) + section_table2(c) + section_surface(c) + cal_lines
-          + section_confirmation(c) + section_sequential(c) + section_diagnosis(c, with_figures) + section_figures(c)
-          + section_inside_runs(c, with_figures) + section_provenance(c))
-    path = c.out / "report.md"
-    run_files.write_text_atomic(str(path), "\n".join(md))
+        refresh_inspections(study, preset, runs.design, out)
+    pa = analyse_preset(runs, out, n_starts)
+    write_analysis(pa, out)
+    made = draw_figures(pa, study, out) if with_figures else {}
+    if "diagnosis" not in pa.diagnoses:
+        (out / "residuals_before_after.png").unlink(missing_ok=True)   # from an earlier report of another run set
+    if (out / "estimators.png").exists() and pa.record["inspection"] is not None:
+        made["estimators"] = "estimators.png"
+    path = out / "report.md"
+    run_files.write_text_atomic(str(path), render(pa.record, study, made, out))
     return path

@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from analysis.stats.response_surface import Fit, term_factors  # noqa: E402
+from analysis.stats.response_surface import Fit, most_significant_factors  # noqa: E402
 from analysis.study import run_files
 
 DPI = 130
@@ -104,14 +104,6 @@ def residual_plots(fit: Fit, path: str | Path, names: dict[str, str] | None = No
     fig.suptitle(f"Residuals of {fit.response} (n = {fit.n}, RMSE = {fit.rmse:.2f} deg)", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
-
-
-def most_significant_factors(fit: Fit, n: int = 2) -> list[str]:
-    """Factors ranked by the largest |t| of any model term containing them."""
-    t = fit.tvalues()
-    score = {f: max([abs(v) for k, v in t.items() if k != "Intercept" and f in term_factors(k)] or [0.0])
-             for f in fit.factors}
-    return sorted(fit.factors, key=lambda f: -score[f])[:n]
 
 
 def contour(fit: Fit, path: str | Path, target: float | None = None, pair: Sequence[str] | None = None,

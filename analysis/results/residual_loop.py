@@ -19,7 +19,7 @@ import statsmodels.api as sm
 
 from analysis.results import runs_table as results
 from analysis.results.surface_fit import ALPHA, fit_surface
-from analysis.stats.paper import eq13_terms
+from analysis.stats.paper import printed_surface
 from analysis.stats.response_surface import fit_quadratic, read_runs_csv
 from analysis.errors import InputError
 from analysis.study.definition import load_study
@@ -214,7 +214,8 @@ def surfaces(study_dir: str | Path, before: str, after: str) -> dict:
         fits[name] = sf.fit if sf.fit is not None else sf.why
     fits["edem"] = fit_quadratic(read_runs_csv(str(study.table_path()), "phi"), study.factor_keys, "phi",
                                  alpha=ALPHA, exclude=removed)
-    printed = eq13_terms()
+    ps = printed_surface(study)                     # the paper's printed surface, study.toml [paper.surface]
+    printed = ps.terms() if ps is not None else {}
     terms: list[str] = ["Intercept"]
     for f in fits.values():
         if not isinstance(f, str):

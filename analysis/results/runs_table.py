@@ -20,6 +20,7 @@ import functools
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -136,11 +137,17 @@ def _empty_row(reason: str) -> dict:
     return row
 
 
-def collect(study_dir: str | Path, preset: str, phi_exp: float | None = None, flow: bool = True) -> pd.DataFrame:
+def as_study(study: Study | str | Path) -> Study:
+    """``study`` itself, or the study its folder holds (loaded and validated)."""
+    return study if isinstance(study, Study) else load_study(study)
+
+
+def collect(study_dir: Study | str | Path, preset: str, phi_exp: float | None = None,
+            flow: bool = True) -> pd.DataFrame:
     """One row per design run of ``preset`` (see module doc); ``phi_exp`` default: the study's angle. ``flow``
     False: the flow columns stay NaN for runs whose summary lacks them (reading them from frames costs 0.5 s a
     run), for a caller that does not show them."""
-    study = load_study(study_dir)
+    study = as_study(study_dir)
     if not re.match(r"^[A-Za-z0-9_.-]+$", str(preset)):
         raise InputError(f"preset {preset!r}: only letters, digits and _ . - are allowed")
     if preset not in study.presets and not (study.directory / "runs" / preset).is_dir():
@@ -203,14 +210,14 @@ def fit_exclusions(df: pd.DataFrame) -> dict[int, str]:
     return out
 
 
-def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None = None,
+def confirmation_runs(study_dir: Study | str | Path, preset: str, phi_exp: float | None = None,
                       prefix: str = "confirm") -> pd.DataFrame:
     """``<prefix>NN[rRR]/`` run folders of ``preset`` (confirm or transfer; rRR: replicate RR >= 2 of set NN, its
     own seed): folder, set, replicate, description, coded + physical params, angle."""
     if prefix not in CONFIRM_PREFIXES:
         raise ValueError(f"prefix {prefix!r}: one of {CONFIRM_PREFIXES}")
     pattern = re.compile(rf"^{prefix}(\d+)(?:r(\d+))?$")
-    study = load_study(study_dir)
+    study = as_study(study_dir)
     phi_exp = float(study.experiment["dynamic_angle_deg"]) if phi_exp is None else float(phi_exp)
     base = study.directory / "runs" / preset
     rows = []
@@ -230,6 +237,24 @@ def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None 
         rows.append(row)
     df = pd.DataFrame(rows)
     return study.to_coded(df) if len(df) else df
+
+
+@dataclass(frozen=True)
+class PresetRuns:
+    """Everything a preset's folder holds, read once: the design's runs (:func:`collect`) and the confirmation and
+    transfer runs (:func:`confirmation_runs`)."""
+    study: Study
+    preset: str
+    design: pd.DataFrame
+    confirm: pd.DataFrame
+    transfer: pd.DataFrame
+
+
+def collect_preset(study: Study | str | Path, preset: str) -> PresetRuns:
+    """One pass over ``runs/<preset>/``: the design runs and the confirmation and transfer runs."""
+    study = as_study(study)
+    return PresetRuns(study, preset, collect(study, preset), confirmation_runs(study, preset),
+                      confirmation_runs(study, preset, prefix="transfer"))
 
 
 def write_results(df: pd.DataFrame, path: str | Path) -> Path:

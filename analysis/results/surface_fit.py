@@ -20,35 +20,40 @@ class SurfaceResult:
     """The quadratic fitted to this project's runs (None with ``why`` when it cannot be fitted).
 
     ``kept``: the same procedure with the paper-removed runs put back (None when none was removed
-    or it cannot be fitted), so the report can show what leaving them out changed."""
+    or it cannot be fitted), so the report can show what leaving them out changed; ``removed``: those runs."""
     fit: Fit | None
     full: Fit | None
     excluded: dict[int, str]
     why: str = ""
     n_terms_full: int = 0
     kept: Fit | None = None
+    removed: tuple[int, ...] = ()
 
 
-PAPER_REMOVED_WHY = ("inconsistent here, and the paper removed its run 21 from the statistics "
-                     "('strongly numeric inconsistent')")
+def removed_why(run: int, note: str = "") -> str:
+    """Why run ``run`` is out of the fit: the paper removed it (``note``: the paper's words, study.toml [paper]
+    removed_note) and it is inconsistent here too."""
+    return (f"inconsistent here, and the paper removed its run {int(run)} from the statistics"
+            + (f" ('{note}')" if note else ""))
 
 
-def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = ()) -> dict[int, str]:
+def paper_removed_exclusions(df: pd.DataFrame, runs: tuple[int, ...] = (), note: str = "") -> dict[int, str]:
     """Runs the paper left out of its fit that are flagged inconsistent here too (same treatment).
 
     A run the paper removed but that is consistent here stays in the fit."""
     bad = df[df["run"].isin(list(runs)) & (df["status"] == "inconsistent") & np.isfinite(df["phi"])]
-    return {int(r): PAPER_REMOVED_WHY for r in bad["run"]}
+    return {int(r): removed_why(r, note) for r in bad["run"]}
 
 
 def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
-                paper_removed: tuple[int, ...] = ()) -> SurfaceResult:
+                paper_removed: tuple[int, ...] = (), removed_note: str = "") -> SurfaceResult:
     """Backward-eliminated quadratic on the non-failed runs with an angle (paper procedure).
 
-    Inconsistent runs stay in, as the paper kept its * runs, except a run the paper removed from
-    its statistics (``paper_removed``: the study's [paper] removed_runs, run 21) when it is inconsistent here too."""
+    Inconsistent runs stay in, as the paper kept its * runs, except a run the paper removed from its statistics
+    (``paper_removed``: the study's [paper] removed_runs, ``removed_note`` its reason) when it is inconsistent here
+    too."""
     base = results.fit_exclusions(df)
-    excl = {**base, **paper_removed_exclusions(df, paper_removed)}     # disjoint: those have an angle
+    excl = {**base, **paper_removed_exclusions(df, paper_removed, removed_note)}     # disjoint: those have an angle
     n_coef = 1 + len(quadratic_terms(factors))
     n = len(df) - len(excl)
     if n <= n_coef:
@@ -68,7 +73,7 @@ def fit_surface(df: pd.DataFrame, factors: list[str], alpha: float = ALPHA,
             kept = fit_quadratic(data, factors, "phi", alpha=alpha, exclude=sorted(base))
         except InputError:
             pass
-    return SurfaceResult(fit, full, excl, "", n_coef, kept)
+    return SurfaceResult(fit, full, excl, "", n_coef, kept, tuple(sorted(set(excl) - set(base))))
 
 
 def factor_ranking(fit: Fit) -> list[tuple[str, float, str]]:

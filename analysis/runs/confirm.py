@@ -29,11 +29,12 @@ import pandas as pd
 
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
-from analysis.report import document
 from analysis.runs import slurm
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.results import runs_table as results
+from analysis.results.preset_analysis import surfaces
 from analysis.stats.calibration import calibrate, refine
+from analysis.stats.paper import runs_text
 from analysis.study import run_files
 from analysis.study.definition import load_study
 from analysis.study.jobtable import named_run_row, PARAM_COLUMNS
@@ -51,13 +52,20 @@ def check_source(source: str) -> tuple[str, int]:
     return SOURCES[source]
 
 
-def _surface(c: document.Context, preset: str, source: str):
-    """(fit, description) of the surface the sets are calibrated on; InputError if the preset has none yet."""
+def _surface(study, df: pd.DataFrame, preset: str, source: str):
+    """(fit, description) of the surface the sets are calibrated on (analysis.results.preset_analysis.surfaces: the
+    report's); InputError if the preset has none yet, or, for ``table2``, the study has no paper to refit."""
+    surface, comparison, _ = surfaces(study, df)
     if source == "table2":
-        return c.comparison.refit, "refit of the paper's Table 2 (EDEM), run 21 excluded"
-    if c.surface.fit is None:
-        raise InputError(f"confirm: preset '{preset}' has no response surface yet ({c.surface.why.rstrip('.')})")
-    return c.surface.fit, f"fitted to the runs of preset '{preset}'"
+        if comparison is None:
+            raise InputError(f"confirm --surface table2: {study.path} has no paper's table and printed surface "
+                             "([paper], [paper.surface], [design] table2) to calibrate on")
+        removed = tuple(study.paper["removed_runs"])
+        return comparison.refit, "refit of the paper's Table 2 (EDEM)" + (f", {runs_text(removed)} excluded"
+                                                                          if removed else "")
+    if surface.fit is None:
+        raise InputError(f"confirm: preset '{preset}' has no response surface yet ({surface.why.rstrip('.')})")
+    return surface.fit, f"fitted to the runs of preset '{preset}'"
 
 
 def _plan_set(study, prefix: str, base: int, k: int, row) -> dict:
@@ -73,18 +81,19 @@ def calibrated_sets(study_dir: str, preset: str, n_sets: int, n_starts: int = 10
     ``source``: "preset" = the surface fitted to the preset's own runs; "table2" = the refit of the
     paper's Table 2 (EDEM), whatever the preset has run."""
     check_source(source)
-    c = document.build_context(study_dir, preset)
-    fit, what = _surface(c, preset, source)
-    cal = calibrate(fit, c.target, "alpha", n_starts, c.study.seed, check_runs=(), study=c.study)
+    study = load_study(study_dir)
+    target = float(study.experiment["dynamic_angle_deg"])
+    fit, what = _surface(study, results.collect(study, preset), preset, source)
+    cal = calibrate(fit, target, "alpha", n_starts, study.seed, check_runs=(), study=study)
     if not cal.reachable or not len(cal.nearest):
         raise InputError(f"confirm: no parameter set inside |x_i| <= {cal.bound:.3f} is predicted to give "
-                         f"{c.target:g} deg on the surface {what}")
+                         f"{target:g} deg on the surface {what}")
     # set 1..: the local minima of |x| on the level set (nearest the centre), then the level-set points with
     # the narrowest prediction intervals
     sets = pd.concat([cal.nearest, cal.narrowest], ignore_index=True)
-    sets = sets.loc[~sets[list(c.study.factor_keys)].round(3).duplicated()].head(n_sets).reset_index(drop=True)
-    meta = {"target_deg": c.target, "surface": what, "terms": list(fit.term_names), "n_runs_fitted": int(fit.n),
-            "search_bound_coded": cal.bound, "n_starts": n_starts, "seed": c.study.seed}
+    sets = sets.loc[~sets[list(study.factor_keys)].round(3).duplicated()].head(n_sets).reset_index(drop=True)
+    meta = {"target_deg": target, "surface": what, "terms": list(fit.term_names), "n_runs_fitted": int(fit.n),
+            "search_bound_coded": cal.bound, "n_starts": n_starts, "seed": study.seed}
     return sets, meta
 
 
@@ -108,7 +117,7 @@ def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: in
         for k, s in enumerate(sets.itertuples(index=False), start=1):
             name = replicate_name(prefix, k, r)
             run = base + k + REPLICATE_RUN_STEP * (r - 1)
-            params = {c: float(getattr(s, c)) for c in PARAM_COLUMNS if c != "poisson_ratio"}
+            params = {c: float(getattr(s, c)) for c in PARAM_COLUMNS if c != "poisson_ratio" and hasattr(s, c)}
             rows.append(named_run_row(study, name, run, params, ref, preset, threads, measure_time))
     return rows
 
@@ -160,7 +169,8 @@ def refine_plan(study_dir: str, preset: str, from_set: int, source: str = "prese
     if not len(m):
         raise InputError(f"confirm --refine {from_set}: set {from_set} has no finished run with an angle")
     m = m.iloc[0]
-    fit, _ = _surface(document.build_context(study_dir, preset), preset, source)
+    study = load_study(study_dir)
+    fit, _ = _surface(study, results.collect(study, preset), preset, source)
     if list(fit.term_names) != list(plan["terms"]):
         raise InputError(f"confirm --refine: the surface is not the plan's any more (terms {plan['terms']}); "
                          "make a new plan with --new")
@@ -253,5 +263,6 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
             phi = (s.get("angle") or {}).get("mean_deg")
             print(f"[confirm] {name}: YADE {phi:.2f} deg (experiment {plan['target_deg']:g})", file=out, flush=True)
     if report:
-        print(f"[confirm] report: {document.write_report(study_dir, preset)}", file=out, flush=True)
+        from analysis.report.document import write_report
+        print(f"[confirm] report: {write_report(study_dir, preset)}", file=out, flush=True)
     return 1 if failed else 0

@@ -191,11 +191,12 @@ def _last_log_line(runs_dir: str, run: int) -> str:
 
 
 def _collect_and_report(study_dir: str, preset: str, out) -> None:
+    """results/<preset>/results.csv and the report, from one pass over the preset's run folders."""
     from analysis.report import document as report
     from analysis.results import runs_table as results
-    df = results.collect(study_dir, preset)
+    runs = results.collect_preset(study_dir, preset)
     path = os.path.join(study_dir, "results", preset, "results.csv")
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    results.write_results(df, path)
-    rep = report.write_report(study_dir, preset)
+    results.write_results(runs.design, path)
+    rep = report.write_report(runs.study, preset, runs=runs)
     print(f"[ccd] results: {path}\n[ccd] report:  {rep}", file=out, flush=True)

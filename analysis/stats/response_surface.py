@@ -267,6 +267,14 @@ def fit_quadratic(df: pd.DataFrame, factors: list[str] | None = None, response: 
     return fit_terms(sub, terms, response, factors=factors, excluded=sorted(int(r) for r in exclude))
 
 
+def most_significant_factors(fit: Fit, n: int = 2) -> list[str]:
+    """Factors ranked by the largest |t| of any model term containing them."""
+    t = fit.tvalues()
+    score = {f: max([abs(v) for k, v in t.items() if k != "Intercept" and f in term_factors(k)] or [0.0])
+             for f in fit.factors}
+    return sorted(fit.factors, key=lambda f: -score[f])[:n]
+
+
 def matrix_form(fit: Fit) -> tuple[float, np.ndarray, np.ndarray]:
     """(b0, b, B) with Phi = b0 + X'b + X'BX; B symmetric, interaction coefficients halved."""
     k = len(fit.factors)

@@ -17,9 +17,16 @@ from analysis.report.document import write_report
 from analysis.report.markdown import run_ranges
 from analysis.results.surface_fit import fit_surface
 from analysis.results.runs_table import collect
-from tests.synthetic.fake_runs import PRESET, T2, make_study, table2_runs, write_fake_run
+from analysis.study.definition import load_study
+from tests.synthetic.fake_runs import PRESET, STUDY, T2, make_study, table2_runs, write_fake_run
 
 FACTORS = ["x1", "x2", "x3", "x4", "x5"]
+PRINTED = paper.printed_surface(load_study(STUDY))      # the paper's Eq. 13, study.toml [paper.surface]
+
+
+def refit(table):
+    """The paper's procedure on its own table, its removed run 21 left out."""
+    return paper.compare(table, PRINTED, (21,)).refit
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -33,7 +40,7 @@ def full_study(tmp_path_factory):
 def test_fit_on_collected_table2_is_the_papers_refit(full_study):
     df = collect(full_study, PRESET)
     s = fit_surface(df, FACTORS, paper_removed=(21,))
-    ref = paper.compare(T2).refit                    # the paper's procedure on its own table, run 21 removed
+    ref = refit(T2)                    # the paper's procedure on its own table, run 21 removed
     assert s.fit is not None and list(s.excluded) == [21] and "failed" in s.excluded[21]
     assert s.fit.n == 27 and set(s.fit.terms) == set(ref.terms)
     # the design codes the axial points at the exact orthogonal alpha 1.60717, Table 2 prints 1.607:
@@ -42,7 +49,7 @@ def test_fit_on_collected_table2_is_the_papers_refit(full_study):
         assert s.fit.terms[term] == pytest.approx(v, abs=paper.PRINT_TOL), term
     exact = T2.copy()
     exact[FACTORS] = df[FACTORS].to_numpy()
-    ref_exact = paper.compare(exact).refit
+    ref_exact = refit(exact)
     for term, v in ref_exact.terms.items():
         assert s.fit.terms[term] == pytest.approx(v, abs=1e-9), term
     assert s.fit.r2 == pytest.approx(ref_exact.r2) and s.fit.lack_of_fit_p == pytest.approx(ref_exact.lack_of_fit_p)
@@ -89,7 +96,7 @@ def test_confirmation_run_against_target_and_surface(tmp_path):
     write_fake_run(d, 0, 53.0, 1.2, folder="confirm01", params=centre)
     md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
     row = next(line for line in md.splitlines() if line.startswith("| confirm01 |"))
-    b0 = paper.compare(T2).refit.terms["Intercept"]     # at the centre the surface predicts its intercept
+    b0 = refit(T2).terms["Intercept"]     # at the centre the surface predicts its intercept
     assert "53.00 ± 1.20" in row and "+0.40" in row and f"{b0:.2f} [" in row and "| yes |" in row
     assert "No confirmation run has been done yet" not in md
 
@@ -164,7 +171,7 @@ def test_diagnosis_finds_drift_in_the_order_runs_finished(tmp_path):
     design = collect(d, PRESET)[["run"] + FACTORS].copy()      # all missing, but coded levels are there
     rng = np.random.default_rng(3)
     order = rng.permutation(28) + 1                             # finishing position of each run
-    phi = paper.eq13_predict(design) + 10.0 * ((order - 1) / 27 - 0.5) + rng.normal(0, 0.3, 28)
+    phi = PRINTED.predict(design) + 10.0 * ((order - 1) / 27 - 0.5) + rng.normal(0, 0.3, 28)
     for run, o, v in zip(design.run, order, phi):
         write_fake_run(d, int(run), float(v), 1.0, date=f"2026-12-13T{o // 60 + 5:02d}:{o % 60:02d}:00+0000")
     write_report(d, PRESET, n_starts=4, with_figures=True)
@@ -211,7 +218,7 @@ def test_run21_inconsistent_is_left_out_as_the_paper_did_and_the_kept_fit_is_sho
     df = collect(run21_inconsistent, PRESET)
     assert df.loc[df.run == 21, "status"].iloc[0] == "inconsistent"
     s = fit_surface(df, FACTORS, paper_removed=(21,))
-    ref = paper.compare(T2).refit                              # the paper's procedure without run 21
+    ref = refit(T2)                              # the paper's procedure without run 21
     assert list(s.excluded) == [21] and "removed its run 21" in s.excluded[21]
     assert s.fit.n == 27 and set(s.fit.terms) == set(ref.terms)
     # with run 21 put back the quadratic fits worse: Table 2 all runs, RMSE 4.05 vs 1.55 without (diagnose)
@@ -303,3 +310,17 @@ def test_the_sequential_calibration_is_rendered_from_its_record(tmp_path):
     assert "### Confirmed sets: 1 of 3" in sec and "| 2 | 0.8 | 0.055 | 52.71 | 0.33 | +0.11 | 0.97 | 3 |" in sec
     assert "| 1 | calib01 | 1 | 0.68 | 0.0646 |" in sec and "53.28 +- 0.63, wall 0.97" in sec
     assert "| failed: no valid summary |" in sec and "failed: failed" not in sec
+
+
+def test_report_is_rendered_from_its_analysis_alone(full_study):
+    """report.md is a function of the analysis record (plain data: it survives a JSON round trip), the study and
+    the figures drawn; analysis.json beside it holds that record."""
+    from analysis.report.document import render
+    from analysis.results.preset_analysis import analyse_preset
+    from analysis.results.runs_table import collect_preset
+    path = write_report(full_study, PRESET, n_starts=4, with_figures=False)
+    out = path.parent
+    rec = json.loads(json.dumps(analyse_preset(collect_preset(full_study, PRESET), out, 4).record))
+    assert render(rec, load_study(full_study), {}, out) == path.read_text()
+    saved = json.loads((out / "analysis.json").read_text())
+    assert saved["n_design"] == 28 and saved["surface"]["fit"]["n"] == 27 and saved["paper"]["best_runs"] == [16, 20, 25]

@@ -30,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="--preset: OpenMP threads per job")
     p.add_argument("--scheduler", default="local", help="--preset: local (only local for now)")
     p.add_argument("--poll", type=float, default=30.0, help="--preset: seconds between progress lines")
-    p.add_argument("--target", type=float, default=52.6, help="angle to reach [deg] (default 52.6)")
+    p.add_argument("--target", type=float, default=None,
+                   help="angle to reach [deg] (default: the study's [experiment] dynamic_angle_deg)")
     p.add_argument("--response", default="phi")
     p.add_argument("--exclude", help="run ids to drop before fitting (e.g. 21 for the paper's Table 2)")
     p.add_argument("--alpha", type=float, default=0.1, help="elimination threshold on p (default 0.1)")
@@ -38,7 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--region", default="alpha", help="'alpha' (|x|<=alpha, default), 'cube' (|x|<=1) or a number")
     p.add_argument("--starts", type=int, default=100, help="random starts (default 100)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--check-runs", default="16,20,25", help="runs to check the surface at (default 16,20,25)")
+    p.add_argument("--check-runs", default=None,
+                   help="runs to check the surface at (default: the study's [paper] best_runs)")
     p.add_argument("--study", help="study folder for physical values (default: the CSV's folder, if it has one)")
     p.add_argument("--json", help="write candidates as JSON here")
 
@@ -69,9 +71,15 @@ def run(args: argparse.Namespace) -> int:
     fit, df = fit_from_args(args)
     study_dir = args.study or os.path.dirname(os.path.abspath(args.data))
     study = load_study(study_dir) if args.study or os.path.isfile(os.path.join(study_dir, "study.toml")) else None
-    checks = [r for r in parse_runs(args.check_runs, df, "--check-runs") if r in set(df["run"])] \
-        if "run" in df.columns else []
-    cal = calibrate(fit, args.target, args.region, args.starts, args.seed, check_runs=checks, study=study)
+    target = args.target if args.target is not None else \
+        (float(study.experiment["dynamic_angle_deg"]) if study is not None else None)
+    if target is None:
+        raise InputError("calibrate --data: give --target DEG (no study.toml beside the CSV to take it from)")
+    check = args.check_runs if args.check_runs is not None else \
+        (",".join(map(str, study.paper["best_runs"])) if study is not None else "")
+    checks = [r for r in parse_runs(check, df, "--check-runs") if r in set(df["run"])] \
+        if "run" in df.columns and check else []
+    cal = calibrate(fit, target, args.region, args.starts, args.seed, check_runs=checks, study=study)
     names = {f.key: f.name for f in study.factors} if study else None
     print(f"surface: {len(fit.terms) - 1} terms, n = {fit.n}, R2 = {fit.r2:.3f}")
     print(summary_text(cal, names=names))

@@ -20,7 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-eliminate", action="store_true", help="plain OLS on the starting terms")
     p.add_argument("--json", help="write the fit summary as JSON here")
     p.add_argument("--figures", help="folder for the Pareto/parity/residual/contour PNGs")
-    p.add_argument("--target", type=float, help="angle [deg] drawn on the figures (e.g. 52.6)")
+    p.add_argument("--target", type=float, help="angle [deg] drawn on the figures (e.g. the study's experiment)")
 
 
 def fit_from_args(args: argparse.Namespace):

@@ -119,10 +119,11 @@ def _frame(fit: Fit, pts: list[np.ndarray], level: float, study=None) -> pd.Data
     return df
 
 
-def calibrate(fit: Fit, target: float = 52.6, region: str | float = "alpha", n_starts: int = 100,
-              seed: int = 0, level: float = 0.95, check_runs: Sequence[int] = (16, 20, 25),
+def calibrate(fit: Fit, target: float, region: str | float = "alpha", n_starts: int = 100,
+              seed: int = 0, level: float = 0.95, check_runs: Sequence[int] = (),
               study=None) -> Calibration:
-    """Parameter sets predicted to give ``target`` deg inside the region; see module doc."""
+    """Parameter sets predicted to give ``target`` deg (the study's experiment) inside the region, and the surface
+    at the runs ``check_runs`` (e.g. the study's [paper] best_runs); see module doc."""
     bound = region_bound(fit, region)
     rng = np.random.default_rng(seed)
     k = len(fit.factors)

@@ -21,7 +21,7 @@ from analysis.study import run_files
 from analysis.model.clump_shape import mean_surface_lever
 from analysis.model.contact_params import rayleigh_time
 from analysis.errors import InputError
-from analysis.model.flow_field import flow_summary
+from analysis.model.flow_field import flow_summary, particle_of_study
 from analysis.model.packing import place_particles
 from analysis.study.presets import load_template, preset_settings, run_folder, validate_params, with_measure_time
 from analysis.model import run_stats
@@ -421,7 +421,8 @@ class DrumRun:
                              "bytes": os.path.getsize(packed)} if packed else None
         if packed and self.state.failure is None and meas:
             try:                     # a bed whose flow cannot be read is a result, not a crash of the run
-                summary["flow"] = flow_summary(frames_mod.read_frames(packed), self.drum_r, self.drum_l)
+                summary["flow"] = flow_summary(frames_mod.read_frames(packed), self.drum_r, self.drum_l,
+                                               particle_of_study(self.study, self.template))
             except (InputError, ValueError) as exc:
                 summary["flow"] = {"error": str(exc)}
         summary["files"] = run_files.file_digests(self.work)

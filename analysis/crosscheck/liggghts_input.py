@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 from analysis.errors import InputError
 from analysis.model.contact_params import rayleigh_time, young_from_shear
+from analysis.model.flow_field import particle_of_study
 from analysis.stats.design import design_from_study
 from analysis.study.definition import Study
 from analysis.study.presets import load_template, preset_settings
@@ -128,6 +129,8 @@ class Case:
     lever: str = "rstar"
     insert_time: float = INSERT_TIME_S   # s over which the clumps are inserted (tests shorten it)
     insert_floor: float = INSERT_FLOOR   # bottom of the insertion box, in drum radii above the axis
+    particle_diameter: float = math.nan  # m, the study's d_p (the flow's depths are given in it)
+    particle_volume: float = math.nan    # m^3, the particle's volume (the flow's solid fraction)
 
     @property
     def rolling_coefficients(self) -> tuple[float, float]:
@@ -189,6 +192,7 @@ def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "ma
         raise InputError(f"lever {lever!r} (allowed: {', '.join(LEVER_MODES)})")
     s = preset_settings(study, preset)
     tpl = load_template(os.path.join(study.directory, s["template"]))
+    particle = particle_of_study(study, tpl)
     p = design_row(study, run)
     nu = float(study.material["poisson_ratio"])
     rho = float(study.material["real_density"])
@@ -210,7 +214,8 @@ def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "ma
                 principal_inertia=tuple(float(v) for v in tpl["principal_inertia"]),
                 drum_radius=0.5 * float(s["drum_diameter"]), drum_length=float(s["drum_length"]),
                 speed_rpm=float(s["speed_rpm"]), segments=int(s["drum_segments"]), k_pp=k_pp, k_pw=k_pw,
-                settings=s, lever=lever, insert_floor=float(insert_floor))
+                settings=s, lever=lever, insert_floor=float(insert_floor),
+                particle_diameter=particle.diameter, particle_volume=particle.volume)
 
 
 # --------------------------------------------------------------------------- files

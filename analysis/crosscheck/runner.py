@@ -51,7 +51,7 @@ from analysis.crosscheck.liggghts_input import (RESTART_EVERY_SAMPLES, Case, cas
 from analysis.errors import InputError
 from analysis.model import angle as angle_mod
 from analysis.model import run_stats
-from analysis.model.flow_field import flow_summary
+from analysis.model.flow_field import Particle, flow_summary
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
 from analysis.study.preflight import preflight
@@ -443,7 +443,8 @@ class PointRun:
                               "bytes": os.path.getsize(packed)} if packed else None)
         if packed and st["failure"] is None and any(r["phase"] == "measure" for r in st["rows"]):
             try:
-                summary["flow"] = flow_summary(frames_mod.read_frames(packed), c.drum_radius, c.drum_length)
+                summary["flow"] = flow_summary(frames_mod.read_frames(packed), c.drum_radius, c.drum_length,
+                                               Particle(c.particle_diameter, c.particle_volume))
             except (InputError, ValueError) as exc:
                 summary["flow"] = {"error": str(exc)}
         summary["files"] = run_files.file_digests(self.work)

@@ -21,9 +21,10 @@ from -y, it turns clockwise: the bed rises on the -x side and its surface flows 
   axis-lower surface, so the downhill flowing layer is where v_s > 0 and its depth is where v_s changes
   sign.  This reading needs the surface below the axis (fill < 50 %; the study's beds fill ~35 %).
 
-Defaults: grid cell 5 mm (2.2 member radii of the study's 12-sphere clump, r = 2.242 mm; 0.64 of the
-clump's d_p = 7.83 mm): small enough to resolve a layer a few particles deep, large enough for a few
-hundred samples per cell over a 1-2 s measuring phase of 627 clumps.
+Defaults: grid cell 5 mm (chosen for a particle of a few mm: small enough to resolve a layer a few particles deep,
+large enough for a few hundred samples per cell over a 1-2 s measuring phase of several hundred particles).
+The particle the numbers are expressed in (depths in its diameter d_p, the top layer one d_p thick, the solid
+fraction from its volume) is the study's: :class:`Particle`, :func:`particle_of_study`.
 """
 from __future__ import annotations
 
@@ -36,10 +37,47 @@ from analysis.errors import InputError
 from analysis.study.frames import Frames, frame_spheres, quat_to_matrix
 from analysis.model.angle import free_surface_angle
 
-D_P = 7.83e-3            # particle diameter used to express depths [m] (the paper's acerola residue)
 CELL = 5.0e-3            # default grid cell [m]
-CLUMP_VOLUME = 3.240e-7  # the study's clump (union) volume [m^3], for the solid fraction
 WALL_LAYER_RADII = 2.5   # wall layer: clump centres within this many member radii of the wall (as drum_run)
+
+
+@dataclass(frozen=True)
+class Particle:
+    """The particle the flow numbers are expressed in: ``diameter`` d_p [m] (depths in d_p, the top layer one d_p
+    thick) and ``volume`` [m^3] (a cell's solid fraction)."""
+    diameter: float
+    volume: float
+
+
+def particle_of_study(study, template: dict | None = None) -> Particle:
+    """The study's particle: [material] particle_diameter, and [material] particle_volume, else the clump
+    template's union volume, else the sphere of that diameter."""
+    d = float(study.material["particle_diameter"])
+    v = study.material.get("particle_volume")
+    if v is None and template is not None and isinstance(template.get("union_volume"), (int, float)):
+        v = template["union_volume"]
+    return Particle(d, float(v) if v is not None else math.pi / 6.0 * d ** 3)
+
+
+def particle_of_run(run_dir: str) -> Particle:
+    """The particle of a finished run folder ``<study>/runs/<preset>/<run>``: its study's, with the clump template
+    its preset ran with (summary.json preset_settings); InputError when the folder is not in a study."""
+    import json
+    import os
+    from analysis.study.definition import load_study
+    from analysis.study.presets import load_template
+    study_dir = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(run_dir))))
+    if not os.path.isfile(os.path.join(study_dir, "study.toml")):
+        raise InputError(f"{run_dir}: not in a study's runs/<preset>/ folder (no {study_dir}/study.toml): "
+                         "the particle's size is unknown")
+    study = load_study(study_dir)
+    try:
+        with open(os.path.join(run_dir, "summary.json"), encoding="utf-8") as fh:
+            name = (json.load(fh).get("preset_settings") or {}).get("template", "clump_template.json")
+    except (OSError, ValueError):
+        name = "clump_template.json"
+    path = os.path.join(study_dir, name)
+    return particle_of_study(study, load_template(path) if os.path.isfile(path) else None)
 
 
 # --------------------------------------------------------------------------- the free surface line
@@ -172,10 +210,11 @@ class VelocityField:
 
 
 def velocity_field(frames: Frames, indices: np.ndarray, drum_radius: float, cell: float = CELL,
-                   drum_length: float = 0.1, clump_volume: float = CLUMP_VOLUME) -> VelocityField:
+                   drum_length: float = 0.1, *, clump_volume: float) -> VelocityField:
     """Bin clump centres' (vx, vz) of frames ``indices`` on cells ``cell`` [m] wide covering the drum
     (edges at multiples of ``cell`` from the axis, out to >= R in x and z); each cell's mean over all its
-    clump-frame samples; samples outside the grid are dropped."""
+    clump-frame samples; samples outside the grid are dropped. ``clump_volume`` [m^3]: a particle's, for the
+    solid fraction."""
     if not (cell > 0 and drum_radius > 0 and drum_length > 0):
         raise InputError(f"cell {cell!r}, drum radius {drum_radius!r}, length {drum_length!r}: expected > 0 m")
     half = int(math.ceil(drum_radius / cell - 1e-9))        # the axis on a cell corner, the drum inside
@@ -242,15 +281,16 @@ class FlowingLayer:
     ``status``: 'layer' (found: ``depth_m`` > 0); 'none' (no downhill flow at the top of the profile, as
     in a bed turning rigidly: ``depth_m`` = 0.0); 'no_sign_change' (downhill down to the deepest bin read,
     the whole bed slides: ``depth_m`` = NaN); 'empty' (fewer than ``min_count`` samples in every bin:
-    NaN).  ``depth_dp``: the depth in particle diameters (``D_P``)."""
+    NaN).  ``depth_dp``: the depth in particle diameters (the study's d_p)."""
     depth_m: float
     depth_dp: float
     status: str
 
 
-def flowing_layer_depth(profile: Profile, min_count: int = 10, d_p: float = D_P) -> FlowingLayer:
+def flowing_layer_depth(profile: Profile, d_p: float, min_count: int = 10) -> FlowingLayer:
     """First sign change (+ above, <= 0 below) of the streamwise profile from the surface down, linearly
-    interpolated between the two bins' mean depths; bins with < ``min_count`` samples skipped."""
+    interpolated between the two bins' mean depths; bins with < ``min_count`` samples skipped; ``d_p`` [m]: the
+    particle diameter the depth is also given in."""
     ok = profile.count >= min_count
     d, vs = profile.depth[ok], profile.v_stream[ok]
     if d.size == 0:
@@ -266,10 +306,10 @@ def flowing_layer_depth(profile: Profile, min_count: int = 10, d_p: float = D_P)
 
 
 def surface_velocity(frames: Frames, indices: np.ndarray, surface: SurfaceLine,
-                     top_layer: float = D_P, band_half_width: float = CELL) -> tuple[float, int]:
+                     top_layer: float, band_half_width: float = CELL) -> tuple[float, int]:
     """Mean streamwise velocity [m/s, + downhill] of the clump centres at mid-chord (|u| <=
-    ``band_half_width``) in the top layer, 0 <= xi < ``top_layer`` [m] (one particle diameter by default),
-    and the number of samples (NaN, 0 if none)."""
+    ``band_half_width``) in the top layer, 0 <= xi < ``top_layer`` [m] (one particle diameter in
+    :func:`analyse_flow`), and the number of samples (NaN, 0 if none)."""
     p, v = _samples(frames, indices)
     u, xi = surface.coords(p)
     sel = (np.abs(u) <= band_half_width) & (xi >= 0) & (xi < top_layer)
@@ -283,7 +323,7 @@ def wall_rotation_ratio(frames: Frames, indices: np.ndarray, drum_radius: float,
     """Wall layer's angular speed about +y over the drum's, as the run's ``wall_rotation_ratio``: per
     frame, the mean of (vx z - vz x) / (x^2 + z^2) over clumps whose centre is farther than
     R - ``layer_radii`` x member radius from the axis (member radius: the frames' smallest by
-    default, 2.242 mm in the study), then the mean over frames having such clumps, over ``omega``
+    default), then the mean over frames having such clumps, over ``omega``
     [rad/s] (default: the drum's, :func:`drum_omega`).  1: the layer turns with the drum; < 1: it slips."""
     om = drum_omega(frames, indices) if omega is None else float(omega)
     if not (math.isfinite(om) and om != 0):
@@ -315,13 +355,14 @@ class FlowAnalysis:
     omega: float                 # drum speed [rad/s]
     drum_radius: float
     n_frames: int
+    d_p: float = math.nan        # the particle diameter depths are given in [m]
 
 
-def flow_summary(frames: Frames, drum_radius: float, drum_length: float) -> dict:
+def flow_summary(frames: Frames, drum_radius: float, drum_length: float, particle: Particle) -> dict:
     """The measuring phase's flow as a run summary records it: flowing-layer depth at mid-chord [m] and
     [particle diameters] with its status, surface velocity [m/s], wall-layer rotation over the drum's.
     NaN values are None (JSON)."""
-    fa = analyse_flow(frames, drum_radius, drum_length=drum_length)
+    fa = analyse_flow(frames, drum_radius, particle, drum_length=drum_length)
 
     def num(v):
         return None if v is None or not math.isfinite(v) else float(v)
@@ -331,22 +372,23 @@ def flow_summary(frames: Frames, drum_radius: float, drum_length: float) -> dict
             "method": "analysis.model.flow_field: time-averaged clump velocities of the measuring phase, 5 mm cells"}
 
 
-def analyse_flow(frames: Frames, drum_radius: float, surface: SurfaceLine | None = None,
+def analyse_flow(frames: Frames, drum_radius: float, particle: Particle, surface: SurfaceLine | None = None,
                  phase: str | None = "measure", cell: float = CELL, omega: float | None = None,
-                 drum_length: float = 0.1, clump_volume: float = CLUMP_VOLUME,
-                 band_half_width: float = CELL, top_layer: float = D_P, d_p: float = D_P) -> FlowAnalysis:
+                 drum_length: float = 0.1, band_half_width: float = CELL) -> FlowAnalysis:
     """Velocity field, mid-chord profile, flowing layer depth, surface velocity and wall ratio of the
-    frames of ``phase``; ``surface`` None: :func:`mean_free_surface` of those frames."""
+    frames of ``phase``, in units of ``particle`` (depths in its diameter, the top layer one diameter thick, the
+    solid fraction from its volume); ``surface`` None: :func:`mean_free_surface` of those frames."""
+    d_p = float(particle.diameter)
     idx = measure_indices(frames, phase)
     om = drum_omega(frames, idx) if omega is None else float(omega)
     source = "given"
     if surface is None:
         surface, source = mean_free_surface(frames, idx, drum_radius), "mean of per-frame free-surface fits"
     prof = streamwise_profile(frames, idx, surface, drum_radius, cell, band_half_width)
-    vsurf, n_surf = surface_velocity(frames, idx, surface, top_layer, band_half_width)
+    vsurf, n_surf = surface_velocity(frames, idx, surface, d_p, band_half_width)
     return FlowAnalysis(
-        field=velocity_field(frames, idx, drum_radius, cell, drum_length, clump_volume), surface=surface,
-        surface_source=source, profile=prof, layer=flowing_layer_depth(prof, d_p=d_p),
+        field=velocity_field(frames, idx, drum_radius, cell, drum_length, clump_volume=float(particle.volume)),
+        surface=surface, surface_source=source, profile=prof, layer=flowing_layer_depth(prof, d_p),
         surface_velocity_m_s=vsurf, n_surface=n_surf,
         wall_rotation_ratio=wall_rotation_ratio(frames, idx, drum_radius, om),
-        omega=om, drum_radius=float(drum_radius), n_frames=int(len(idx)))
+        omega=om, drum_radius=float(drum_radius), n_frames=int(len(idx)), d_p=d_p)

@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from analysis.errors import InputError  # noqa: E402
-from analysis.model.flow_field import D_P, FlowAnalysis, SurfaceLine, analyse_flow  # noqa: E402
+from analysis.model.flow_field import FlowAnalysis, Particle, SurfaceLine, analyse_flow, particle_of_run  # noqa: E402
 from analysis.study.frames import read_frames  # noqa: E402
 from analysis.study import run_files
 
@@ -111,9 +111,11 @@ def _draw_profile(ax, fa: FlowAnalysis, min_count: int, d_p: float) -> None:
 
 
 def flow_figure(fa: FlowAnalysis, path: str | Path, title: str = "", min_count: int = 20,
-                d_p: float = D_P) -> Path:
+                d_p: float | None = None) -> Path:
     """Write the flow figure of ``fa`` to ``path`` (PNG); arrows only in cells with >= ``min_count``
-    clump-frame samples.  Returns the path."""
+    clump-frame samples; depths also in ``d_p`` [m] (default: the particle diameter of the analysis).  Returns the
+    path."""
+    d_p = fa.d_p if d_p is None else d_p
     fig, (ax, axp) = plt.subplots(1, 2, figsize=(12.0, 5.8), gridspec_kw={"width_ratios": [1.35, 1.0]})
     _draw_field(ax, fa, min_count)
     _draw_lines(ax, fa)
@@ -140,10 +142,12 @@ def run_drum(run_dir: str) -> dict:
 
 
 def run_flow_figure(run_dir: str, path: str | Path, surface: SurfaceLine | None = None,
-                    title: str | None = None, **kw) -> tuple[Path, FlowAnalysis]:
-    """Flow figure of a finished run folder (its ``frames.npz`` and ``summary.json``); ``kw`` go to
-    :func:`analysis.model.flow_field.analyse_flow`.  Returns the PNG path and the analysis."""
+                    title: str | None = None, particle: Particle | None = None, **kw) -> tuple[Path, FlowAnalysis]:
+    """Flow figure of a finished run folder (its ``frames.npz`` and ``summary.json``); ``particle`` default: its
+    study's (analysis.model.flow_field.particle_of_run); ``kw`` go to :func:`analysis.model.flow_field.analyse_flow`.
+    Returns the PNG path and the analysis."""
     drum = run_drum(run_dir)
-    fa = analyse_flow(read_frames(run_dir), drum["radius"], surface=surface, omega=drum["omega"],
+    particle = particle_of_run(run_dir) if particle is None else particle
+    fa = analyse_flow(read_frames(run_dir), drum["radius"], particle, surface=surface, omega=drum["omega"],
                       drum_length=drum["length"], **kw)
     return flow_figure(fa, path, title=os.path.basename(os.path.normpath(run_dir)) if title is None else title), fa

@@ -19,7 +19,7 @@ import numpy as np
 
 from analysis.errors import InputError
 from analysis.model.angle_methods import angles_from_frames
-from analysis.model.flow_field import FlowAnalysis, analyse_flow
+from analysis.model.flow_field import FlowAnalysis, Particle, analyse_flow, particle_of_run
 from analysis.study import run_files
 from analysis.study.frames import FRAMES_FILE, Frames, read_frames
 
@@ -66,17 +66,18 @@ def _finite(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
 
-def inspect_numbers(run_dir: str) -> tuple[dict[str, Any], FlowAnalysis, Frames, dict]:
+def inspect_numbers(run_dir: str, particle: Particle | None = None) -> tuple[dict[str, Any], FlowAnalysis, Frames, dict]:
     """(record, flow analysis, frames, summary) of a finished run with frames: the record is inspect.json's content
     but for the files drawn beside it (run, preset, run_angle_deg, frames_sha256, estimators,
-    estimator_spread_deg, flow). InputError for a folder without a valid summary."""
+    estimator_spread_deg, flow); the flow in units of ``particle`` (default: the run's study's). InputError for a
+    folder without a valid summary."""
     summary = run_files.read_summary(run_dir)
     if summary is None:
         raise InputError(f"{run_dir}: not a finished run (no valid summary.json)")
     frames = read_frames(run_dir)
     pr = summary["preset_settings"]
     big_r, length = 0.5 * float(pr["drum_diameter"]), float(pr["drum_length"])
-    fa = analyse_flow(frames, big_r, drum_length=length)
+    fa = analyse_flow(frames, big_r, particle_of_run(run_dir) if particle is None else particle, drum_length=length)
     ang = angles_from_frames(frames, big_r, length)
     est = {name: {"mean_deg": _finite(e["mean_deg"]), "se_deg": _finite(e["se_deg"]), "n_valid": e["n_valid"]}
            for name, e in ang["estimators"].items()}

@@ -31,9 +31,9 @@ from analysis.study import run_files
 from analysis.stats.design import design_from_study
 from analysis.stats.error_metrics import sigma_pct
 from analysis.errors import InputError
-from analysis.model.flow_field import analyse_flow
+from analysis.model.flow_field import analyse_flow, particle_of_study
 from analysis.study.frames import FRAMES_FILE, read_frames
-from analysis.study.presets import run_folder
+from analysis.study.presets import load_template, run_folder
 from analysis.study.definition import Study, load_study
 
 STATUSES = ("ok", "inconsistent", "failed", "missing")
@@ -99,9 +99,9 @@ def summary_row(summary: dict, phi_exp: float) -> dict:
 FLOW_COLUMNS = ("flow_layer_depth_dp", "surface_velocity")
 
 
-def flow_columns(folder: str, summary: dict) -> dict:
+def flow_columns(folder: str, summary: dict, study: Study) -> dict:
     """The two flow observables of a finished run's measuring phase, from its frames (NaN without frames,
-    for a failed run, or when the flow cannot be read); depth in particle diameters, velocity in m/s."""
+    for a failed run, or when the flow cannot be read); depth in the study's particle diameters, velocity in m/s."""
     out = dict.fromkeys(FLOW_COLUMNS, math.nan)
     if isinstance(summary.get("flow"), dict):          # recorded by the run itself (runs since 2026-12-16 17:00)
         out["flow_layer_depth_dp"] = _num(summary["flow"].get("flowing_layer_depth_dp"))
@@ -111,8 +111,11 @@ def flow_columns(folder: str, summary: dict) -> dict:
         return out
     pr = summary.get("preset_settings") or {}
     try:
+        tpl = os.path.join(study.directory, str(pr.get("template", "clump_template.json")))
+        particle = particle_of_study(study, load_template(tpl) if os.path.isfile(tpl) else None)
         depth, velocity = _flow_from_frames(os.path.abspath(folder), str(summary.get("sha256")),
-                                            0.5 * float(pr["drum_diameter"]), float(pr["drum_length"]))
+                                            0.5 * float(pr["drum_diameter"]), float(pr["drum_length"]),
+                                            particle.diameter, particle.volume)
     except (InputError, KeyError, ValueError, TypeError):
         return out
     out["flow_layer_depth_dp"] = _num(depth)
@@ -121,11 +124,13 @@ def flow_columns(folder: str, summary: dict) -> dict:
 
 
 @functools.lru_cache(maxsize=512)
-def _flow_from_frames(folder: str, summary_sha: str, drum_radius: float, drum_length: float) -> tuple:
+def _flow_from_frames(folder: str, summary_sha: str, drum_radius: float, drum_length: float, d_p: float,
+                      volume: float) -> tuple:
     """(flowing-layer depth [d_p], surface velocity [m/s]) from a run's frames, computed once per process for
     a given run folder and summary checksum (0.5 s a run; the report, the loop and the cross-check table
     collect the same runs several times)."""
-    fa = analyse_flow(read_frames(folder), drum_radius, drum_length=drum_length)
+    from analysis.model.flow_field import Particle
+    fa = analyse_flow(read_frames(folder), drum_radius, Particle(d_p, volume), drum_length=drum_length)
     return fa.layer.depth_dp, fa.surface_velocity_m_s
 
 
@@ -172,7 +177,7 @@ def collect(study_dir: Study | str | Path, preset: str, phi_exp: float | None = 
             row = _empty_row(mm)
         else:
             row = summary_row(s, phi_exp)
-            row.update(flow_columns(folder, s) if flow else dict.fromkeys(FLOW_COLUMNS, math.nan))
+            row.update(flow_columns(folder, s, study) if flow else dict.fromkeys(FLOW_COLUMNS, math.nan))
         row.update({"run": run, **{k: float(d[k]) for k in keys}, **{n: float(d[n]) for n in names},
                     "folder": os.path.relpath(folder, study.directory)})
         rows.append(row)

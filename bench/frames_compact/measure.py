@@ -14,16 +14,16 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 from analysis.model.angle_methods import angles_from_frames  # noqa: E402
-from analysis.model.flow_field import analyse_flow  # noqa: E402
+from analysis.model.flow_field import analyse_flow, particle_of_run  # noqa: E402
 from analysis.study import frames as fr  # noqa: E402
 from analysis.study import run_files  # noqa: E402
 
 
-def numbers(frames, big_r, length):
+def numbers(frames, big_r, length, particle):
     ang = angles_from_frames(frames, big_r, length)
     out = {f"{k}_deg": e["mean_deg"] for k, e in ang["estimators"].items()}
     out["time_averaged_deg"] = ang["time_averaged"]["angle_deg"]
-    fa = analyse_flow(frames, big_r, drum_length=length)
+    fa = analyse_flow(frames, big_r, particle, drum_length=length)
     out.update({"flow_layer_depth_dp": fa.layer.depth_dp, "surface_velocity_m_s": fa.surface_velocity_m_s,
                 "wall_rotation_ratio": fa.wall_rotation_ratio})
     return out
@@ -46,7 +46,8 @@ def main(folders):
         with np.load(buf) as z:
             dec = fr.decode_compact(z)
         g = fr.Frames(**{k: dec.get(k, getattr(f, k)) for k in fr.Frames.__dataclass_fields__})
-        a, b = numbers(f, big_r, length), numbers(g, big_r, length)
+        particle = particle_of_run(folder)
+        a, b = numbers(f, big_r, length, particle), numbers(g, big_r, length, particle)
         moves = {k: {"float32": a[k], "compact": b[k], "change": (b[k] - a[k]) if a[k] is not None and b[k] is not None else None}
                  for k in a}
         rows.append({"run": os.path.relpath(folder), "frames": int(f.n_frames), "clumps": int(f.pos.shape[1]),

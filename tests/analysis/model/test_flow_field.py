@@ -28,6 +28,8 @@ OMEGA = 25.0 * 2.0 * math.pi / 60.0
 H0 = -R * math.cos(segment_half_angle_rad(FILL))        # surface offset of the synthetic beds (below the axis)
 SPHERE_R = 3.915e-3                                     # the synthetic clumps: one sphere of d = 7.83 mm
 CELL = 5e-3
+D_P = 7.83e-3                                           # the particle depths are given in [m]
+PARTICLE = ff.Particle(D_P, 3.24e-7)                    # (the acerola study's d_p and clump volume)
 
 
 def sign_change_depth(u_surf: float, layer: float) -> float:
@@ -72,7 +74,7 @@ def test_cell_means_counts_and_solid_fraction_of_hand_made_frames():
 
 def test_field_of_a_rigidly_turning_bed_is_the_rotation():
     f = shear_bed_frames(n_clumps=600, n_frames=20, angle_deg=40.0, seed=2)
-    vf = ff.velocity_field(f, np.arange(20), R, cell=CELL)
+    vf = ff.velocity_field(f, np.arange(20), R, cell=CELL, clump_volume=PARTICLE.volume)
     ok = vf.count >= 20
     assert ok.sum() > 50
     xx, zz = np.meshgrid(vf.x_centres, vf.z_centres)
@@ -121,13 +123,13 @@ def test_flowing_layer_depth_and_surface_velocity_of_a_known_shear_profile(angle
                          seed=int(angle))
     truth = sign_change_depth(u_surf, layer)
     # centres uniform over xi in [r, d_p) in the top layer: their mean depth is (r + d_p) / 2
-    v_top = v_stream(0.5 * (SPHERE_R + ff.D_P), u_surf, layer)
-    given = ff.analyse_flow(f, R, surface=ff.SurfaceLine(angle, H0))
+    v_top = v_stream(0.5 * (SPHERE_R + D_P), u_surf, layer)
+    given = ff.analyse_flow(f, R, PARTICLE, surface=ff.SurfaceLine(angle, H0))
     assert given.layer.status == "layer"
     assert abs(given.layer.depth_m - truth) < 0.2 * CELL
     assert given.layer.depth_dp == pytest.approx(given.layer.depth_m / 7.83e-3)
     assert given.surface_velocity_m_s == pytest.approx(v_top, rel=0.03)
-    fitted = ff.analyse_flow(f, R)                                 # surface: mean of the per-frame fits
+    fitted = ff.analyse_flow(f, R, PARTICLE)                                 # surface: mean of the per-frame fits
     assert fitted.surface_source != "given"
     assert abs(fitted.surface.angle_signed_deg - angle) < 0.5 and abs(fitted.surface.offset_m - H0) < 1e-3
     assert abs(fitted.layer.depth_m - truth) < CELL
@@ -137,11 +139,11 @@ def test_flowing_layer_depth_and_surface_velocity_of_a_known_shear_profile(angle
 
 def test_a_rigidly_turning_bed_has_no_flowing_layer_and_no_slip():
     f = shear_bed_frames(n_clumps=600, n_frames=20, angle_deg=40.0, seed=5)
-    fa = ff.analyse_flow(f, R, surface=ff.SurfaceLine(40.0, H0))
+    fa = ff.analyse_flow(f, R, PARTICLE, surface=ff.SurfaceLine(40.0, H0))
     assert fa.layer.status == "none" and fa.layer.depth_m == 0.0 and fa.layer.depth_dp == 0.0
     assert fa.wall_rotation_ratio == pytest.approx(1.0, abs=1e-5)
     # the top layer moves uphill with the drum: omega (h0 - xi) at the centres' mean depth
-    assert fa.surface_velocity_m_s == pytest.approx(OMEGA * (H0 - 0.5 * (SPHERE_R + ff.D_P)), rel=0.03)
+    assert fa.surface_velocity_m_s == pytest.approx(OMEGA * (H0 - 0.5 * (SPHERE_R + D_P)), rel=0.03)
     ok = fa.profile.count >= 10
     assert fa.profile.v_stream[ok] == pytest.approx(OMEGA * (H0 - fa.profile.depth[ok]), rel=1e-4)
 
@@ -165,20 +167,20 @@ def test_layer_depth_reading_of_hand_made_profiles():
         c = np.full(len(v), 50.0) if count is None else np.asarray(count, float)
         return ff.Profile(np.arange(len(v) + 1) * 1e-3, depth, v, c, 5e-3)
 
-    lay = ff.flowing_layer_depth(prof([1e-3, 2e-3, 3e-3], [2.0, 1.0, -1.0]))
+    lay = ff.flowing_layer_depth(prof([1e-3, 2e-3, 3e-3], [2.0, 1.0, -1.0]), D_P)
     assert lay.status == "layer" and lay.depth_m == pytest.approx(2.5e-3) and lay.depth_dp == pytest.approx(2.5 / 7.83)
     # a thin first bin (too few samples) is skipped
-    lay = ff.flowing_layer_depth(prof([0.5e-3, 1e-3, 2e-3, 3e-3], [-9.0, 2.0, 1.0, -1.0], [3, 50, 50, 50]))
+    lay = ff.flowing_layer_depth(prof([0.5e-3, 1e-3, 2e-3, 3e-3], [-9.0, 2.0, 1.0, -1.0], [3, 50, 50, 50]), D_P)
     assert lay.depth_m == pytest.approx(2.5e-3)
-    slide = ff.flowing_layer_depth(prof([1e-3, 2e-3], [0.3, 0.1]))
+    slide = ff.flowing_layer_depth(prof([1e-3, 2e-3], [0.3, 0.1]), D_P)
     assert slide.status == "no_sign_change" and math.isnan(slide.depth_m)
-    assert ff.flowing_layer_depth(prof([1e-3], [0.3], [2])).status == "empty"
+    assert ff.flowing_layer_depth(prof([1e-3], [0.3], [2]), D_P).status == "empty"
 
 
 def test_no_measuring_frames_is_one_clear_error():
     f = shear_bed_frames(n_clumps=50, n_frames=3, phases=["settle", "spinup", "spinup"])
     with pytest.raises(InputError, match="measure"):
-        ff.analyse_flow(f, R)
+        ff.analyse_flow(f, R, PARTICLE)
 
 
 # --------------------------------------------------------------------------- the figure
@@ -189,11 +191,11 @@ def test_flow_figure_and_run_folder(tmp_path):
     np.savez_compressed(run / FRAMES_FILE, **{k.name: getattr(f, k.name) for k in dataclasses.fields(f)})
     (run / "summary.json").write_text(json.dumps(
         {"preset_settings": {"drum_diameter": 2 * R, "drum_length": 0.1, "speed_rpm": 25.0}}))
-    png, fa = run_flow_figure(str(run), tmp_path / "flow.png")
+    png, fa = run_flow_figure(str(run), tmp_path / "flow.png", particle=PARTICLE)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 30_000
     assert fa.omega == pytest.approx(OMEGA) and fa.drum_radius == pytest.approx(R)
     assert abs(fa.layer.depth_m - sign_change_depth(0.3, 0.02)) < CELL
-    rigid = ff.analyse_flow(shear_bed_frames(n_clumps=200, n_frames=6, seed=9), R)
+    rigid = ff.analyse_flow(shear_bed_frames(n_clumps=200, n_frames=6, seed=9), R, PARTICLE)
     assert flow_figure(rigid, tmp_path / "rigid.png", title="rigid").stat().st_size > 30_000
     with pytest.raises(InputError):
         run_flow_figure(str(tmp_path), tmp_path / "none.png")

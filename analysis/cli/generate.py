@@ -23,7 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run", type=int, default=None, help="outlier run id (default: drawn with the seed)")
     p.add_argument("--center", type=int, default=None, help="centre points (default 2 for k=5, else 4)")
     p.add_argument("--extra-axial", default="", help="further axial distances, e.g. 0.5")
-    p.add_argument("--base", default="random", choices=("random", "paper"), help="base quadratic")
+    p.add_argument("--base", default="random", choices=("random", "paper"),
+                   help="base quadratic: random, or the paper's printed surface of --study ([paper.surface])")
+    p.add_argument("--study", default=None, help="--base paper: the study whose [paper.surface] is the base")
     p.add_argument("--no-shuffle", action="store_true", help="run order = standard order")
 
 
@@ -32,8 +34,18 @@ def run(args: argparse.Namespace) -> int:
         extra = tuple(float(a) for a in args.extra_axial.split(",") if a.strip())
     except ValueError:
         raise InputError(f"--extra-axial {args.extra_axial!r}: expected numbers such as 0.5") from None
+    terms = None
+    if args.base == "paper":
+        if not args.study:
+            raise InputError("generate --base paper: give --study DIR (its [paper.surface] is the base)")
+        from analysis.stats.paper import printed_surface
+        from analysis.study.definition import load_study
+        printed = printed_surface(load_study(args.study))
+        if printed is None:
+            raise InputError(f"generate --base paper: {args.study} has no [paper.surface]")
+        terms = printed.terms()
     df, inj = generate(args.k, args.kind, args.factor, args.size, args.noise, args.seed, args.level,
-                       args.run, not args.no_shuffle, args.center, args.base, extra)
+                       args.run, not args.no_shuffle, args.center, args.base, extra, terms)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     df.to_csv(args.out, index=False)
     print(f"generate: {len(df)} runs, k={args.k}, injected {inj.kind} {':'.join(inj.factors)} size {inj.size:g}"

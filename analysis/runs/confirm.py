@@ -12,7 +12,7 @@ A finished confirm folder is never recomputed; the sets are fixed in confirm.jso
 a later call (after more CCD runs changed the surface) completes the same sets unless ``--new`` is given.
 
 ``--surface table2`` (``make transfer``) does the same with the sets calibrated on the refit of the
-paper's Table 2 (EDEM's results, run 21 excluded, as the report's "paper side by side"): EDEM's
+paper's Table 2 (EDEM's results, the study's [paper] removed runs excluded, as in the report): EDEM's
 calibration carried into YADE. They run as ``runs/<preset>/transferKK`` (run id 950 + k, plan in
 ``transfer.json``) and need no YADE CCD, so they can be run on any preset, before and after a model change.
 """

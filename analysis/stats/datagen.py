@@ -23,18 +23,12 @@ import pandas as pd
 
 from analysis.stats.design import ccd
 from analysis.errors import InputError
-from analysis.stats.response_surface import model_matrix, quadratic_terms
+from analysis.stats.response_surface import model_matrix, quadratic_terms, term_factors
 
 KINDS = ("none", "cubic", "threshold", "run_order", "outlier", "aliased")
 STANDARD_GENERATORS: dict[int, tuple[str, ...]] = {2: (), 3: (), 4: (), 5: ("E=ABCD",), 6: ("F=ABCDE",)}
 DEFAULT_CENTER: dict[int, int] = {2: 4, 3: 4, 4: 4, 5: 2, 6: 4}
 
-# Paper Eq. 13 (k=5): interactions are twice the off-diagonal of B.
-PAPER_EQ13: dict[str, float] = {
-    "Intercept": 54.731, "x2": -1.066, "x4": 4.021, "x1^2": 1.691, "x3^2": -8.502,
-    "x1:x2": 2 * 0.578, "x1:x3": 2 * 0.794, "x2:x4": 2 * -0.075, "x2:x5": 2 * -0.816,
-    "x4:x5": 2 * -0.607,
-}
 
 
 def design(k: int, n_center: int | None = None, extra_axial: tuple[float, ...] = ()) -> pd.DataFrame:
@@ -130,10 +124,12 @@ def effect_values(df: pd.DataFrame, inj: Injected) -> np.ndarray:
 def generate(k: int, kind: str = "none", factor: str | None = None, size: float = 0.0,
              noise: float = 1.0, seed: int = 0, level: float | None = None,
              run: int | None = None, shuffle: bool = True, n_center: int | None = None,
-             base: str = "random", extra_axial: tuple[float, ...] = ()) -> tuple[pd.DataFrame, Injected]:
+             base: str = "random", extra_axial: tuple[float, ...] = (),
+             base_terms: dict[str, float] | None = None) -> tuple[pd.DataFrame, Injected]:
     """Draw phi [deg] on the k-factor CCD: base quadratic + injected effect + N(0, noise^2).
 
-    ``base`` 'random' (:func:`random_quadratic`) or 'paper' (Eq. 13, k=5 only). ``order``
+    ``base`` 'random' (:func:`random_quadratic`) or 'paper': the regression coefficients ``base_terms`` (a study's
+    printed surface, analysis.stats.paper.PrintedSurface.terms(), in k factors). ``order``
     is a random permutation of 1..n when ``shuffle``, else the standard order.
     Returns the table (run, x1..xk, phi, order) and the :class:`Injected` record.
     """
@@ -146,9 +142,12 @@ def generate(k: int, kind: str = "none", factor: str | None = None, size: float 
     n = len(df)
     factors = [f"x{i + 1}" for i in range(k)]
     if base == "paper":
-        if k != 5:
-            raise InputError(f"generate: --base paper is Eq. 13 of the 5-factor paper; got k={k}")
-        coefs = dict(PAPER_EQ13)
+        if not base_terms:
+            raise InputError("generate: --base paper needs the paper's printed surface (--study with [paper.surface])")
+        extra = [t for t in base_terms if t != "Intercept" and any(f not in factors for f in term_factors(t))]
+        if extra:
+            raise InputError(f"generate: --base paper: the printed surface's term {extra[0]} is not in k={k} factors")
+        coefs = dict(base_terms)
     elif base == "random":
         coefs = random_quadratic(k, rng)
     else:

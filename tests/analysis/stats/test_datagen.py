@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.stats.datagen import PAPER_EQ13, design, generate
+from analysis.stats.datagen import design, generate
 from analysis.errors import InputError
 from analysis.paths import ROOT as PROJECT_ROOT
 
@@ -33,8 +33,16 @@ def test_k5_design_is_the_papers_table2():
     assert np.allclose(d[cols].to_numpy(), t2[cols].to_numpy(), atol=5e-4)
 
 
+def paper_eq13():
+    """The acerola paper's Eq. 13 as regression coefficients (study.toml [paper.surface])."""
+    from analysis.stats.paper import printed_surface
+    from analysis.study.definition import load_study
+    return printed_surface(load_study(f"{ROOT}/studies/acerola_ccd")).terms()
+
+
 def test_paper_base_is_eq13_without_noise():
-    df, _ = generate(5, "none", noise=0.0, seed=3, base="paper", shuffle=False)
+    PAPER_EQ13 = paper_eq13()
+    df, _ = generate(5, "none", noise=0.0, seed=3, base="paper", shuffle=False, base_terms=PAPER_EQ13)
     centre = df[(df[[f"x{i}" for i in range(1, 6)]] == 0).all(axis=1)]
     assert np.allclose(centre["phi"], 54.731)
     r21 = df[df.run == 21].iloc[0]   # x3 = -alpha: b0 + b33 x3^2

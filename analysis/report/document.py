@@ -385,9 +385,10 @@ def _diag_row(r: dict) -> list:
 def section_diagnosis(a: dict) -> list[str]:
     """``analysis diagnose`` on the YADE runs beside the same search on the paper's Table 2."""
     dg = a["diagnosis"]
+    elimination = "the paper's elimination" if a["paper"] else "backward elimination"
     lines = ["## Residual diagnosis: what the quadratic cannot hold", "",
              "`python3 -m analysis diagnose` on the runs the surface is fitted on (run order = the order the runs "
-             "finished): the full quadratic with the paper's elimination, then a search of its residuals for a "
+             f"finished): the full quadratic with {elimination}, then a search of its residuals for a "
              "cubic term, a threshold (regime change), drift with run order, an outlier run or an effect the design "
              "aliases with a model term, each by an added-variable t test calibrated by Monte Carlo to a "
              "family-wise error of 5 %; the winner is added only if the leave-one-out RMSE drops. Errors in deg, "
@@ -478,20 +479,26 @@ def section_inside_runs(a: dict, F: dict[str, str]) -> list[str]:
         lines += ["", f"![angle estimators per run]({F['estimators']})", "",
                   "Each run's angle by the four estimators (bars: SE of the mean over the measuring frames; the "
                   f"time-averaged interface is one value){vs}."]
-    return lines + [""] + _estimator_lines(ins["table"])
+    return lines + [""] + _estimator_lines(ins["table"], bool(a["paper"]))
 
 
-def _estimator_lines(t: dict | None) -> list[str]:
-    """Each estimator against EDEM on the runs consistent in both codes, and its ranking of the runs against
-    the reported one's (analysis.stats.estimator_comparison)."""
+def _estimator_lines(t: dict | None, paper: bool = True) -> list[str]:
+    """Each estimator against EDEM on the runs consistent in both codes (with a paper), and its ranking of the runs
+    against the reported one's (analysis.stats.estimator_comparison)."""
     if t is None:
         return []
+    spread = (f"({t['n_runs']} runs; spread between the estimators {t['spread_min']:.2f}-{t['spread_max']:.2f} "
+              f"deg, median {t['spread_median']:.2f}):")
+    if not paper:
+        rows = [[r["estimator"], _f(r["offset_from_reference_deg"], "+.2f"), _f(r["rank_correlation"], ".3f")]
+                for r in t["rows"]]
+        return ["Each estimator's mean offset from the reported free_surface reading and Spearman's rank "
+                f"correlation with it over every run read {spread}", ""] + \
+            md_table(["estimator", "offset from free_surface [deg]", "rank correlation"], rows, "lrr") + [""]
     rows = [[r["estimator"], str(r["n_consistent"]), _f(r["bias_deg"], "+.2f"), _f(r["rmse_deg"]),
              _f(r["offset_from_reference_deg"], "+.2f"), _f(r["rank_correlation"], ".3f")] for r in t["rows"]]
     return ["Each estimator against EDEM on the runs consistent in both codes, its mean offset from the reported "
-            "free_surface reading and Spearman's rank correlation with it over every run read "
-            f"({t['n_runs']} runs; spread between the estimators {t['spread_min']:.2f}-{t['spread_max']:.2f} "
-            f"deg, median {t['spread_median']:.2f}):", ""] + \
+            f"free_surface reading and Spearman's rank correlation with it over every run read {spread}", ""] + \
         md_table(["estimator", "runs vs EDEM", "bias [deg]", "RMSE [deg]", "offset from free_surface [deg]",
                   "rank correlation"], rows, "lrrrrr") + [""]
 

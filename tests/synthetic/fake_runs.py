@@ -41,12 +41,13 @@ def make_study(tmp_path: Path, template: bool = False) -> Path:
 
 
 def fake_summary(run: int, params: dict, phi: float | None, sd: float | None, status: str = "ok",
-                 flags=(), preset: str = PRESET, description: str | None = None, date: str | None = None) -> dict:
+                 flags=(), preset: str = PRESET, description: str | None = None, date: str | None = None,
+                 study: str = "acerola_ccd", poisson_ratio: float = 0.25) -> dict:
     """A run summary shaped like yade_scripts/drum_run.py writes it (``date``: when it finished)."""
     return {
         "status": status, "failure": "blow-up: rms speed 9 m/s" if status == "failed" else None,
         "flags": list(flags), "run": run, "description": description or f"run{run:02d}", "preset": preset,
-        "study": "acerola_ccd", "seed": 20260613, "params": {**params, "poisson_ratio": 0.25},
+        "study": study, "seed": 20260613, "params": {**params, "poisson_ratio": poisson_ratio},
         "angle": {"mean_deg": phi, "std_deg": sd, "se_deg": None if sd is None else sd / 3, "n_samples": 9,
                   "method": "free-surface line fit, central 60 % of chord"},
         "com_angle": {"mean_deg": None if phi is None else phi - 1.0, "std_deg": 0.5, "method": "com"},
@@ -81,7 +82,8 @@ def write_fake_run(study_dir: Path, run: int, phi: float | None, sd: float | Non
                                                    "angle_deg": ang, "com_angle_deg": ang})
     run_files.write_snapshot(str(out / "snapshot.csv.gz"), np.zeros((2, 3)), np.full(2, 2e-3), np.array([0, 0]))
     tiny_png(out / "cross_section.png")
-    summ = fake_summary(run, params, phi, sd, status, flags, preset, description=folder, date=date)
+    summ = fake_summary(run, {**study.fixed, **params}, phi, sd, status, flags, preset, description=folder,
+                        date=date, study=study.name, poisson_ratio=float(study.material["poisson_ratio"]))
     if checkable:
         summ["angle"]["n_samples"] = 5 if phi is not None else 0
         summ["phases"] = {"end_s": t}

@@ -82,8 +82,10 @@ def test_transfer_sets_come_from_table2_whatever_the_preset_has_run(tmp_path, mo
         confirm.calibrated_sets(str(d), PRESET, 1)
     sets, meta = confirm.calibrated_sets(str(d), PRESET, 2, source="table2")
     assert "Table 2" in meta["surface"] and meta["n_runs_fitted"] == 27
-    ref = calibrate(paper.compare(pd.read_csv(STUDY / "table2.csv", comment="#")).refit, 52.6, "alpha", 100,
-                    load_study(d).seed, check_runs=(), study=load_study(d))
+    st = load_study(d)
+    refit = paper.compare(pd.read_csv(STUDY / "table2.csv", comment="#"), paper.printed_surface(st),
+                          tuple(st.paper["removed_runs"])).refit
+    ref = calibrate(refit, 52.6, "alpha", 100, st.seed, check_runs=(), study=st)
     assert np.allclose(sets[["x1", "x2", "x3", "x4", "x5"]].iloc[0], ref.nearest[["x1", "x2", "x3", "x4", "x5"]].iloc[0])
     fake = fake_launcher(tmp_path)
     rc = confirm.run_confirmations(str(d), PRESET, n_sets=1, report=False, poll_s=0.1, source="table2",

@@ -23,7 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=1, help="--preset: OpenMP threads per job")
     p.add_argument("--scheduler", default="local", help="--preset: local (only local for now)")
     p.add_argument("--poll", type=float, default=30.0, help="--preset: seconds between progress lines")
-    p.add_argument("--target", type=float, default=52.6, help="angle to reach [deg] (default 52.6)")
+    p.add_argument("--target", type=float, default=None,
+                   help="angle to reach [deg] (default: the study's [experiment] dynamic_angle_deg)")
     p.add_argument("--response", default="phi")
     p.add_argument("--exclude", help="run ids to drop before fitting (e.g. 21 for the paper's Table 2)")
     p.add_argument("--alpha", type=float, default=0.1, help="elimination threshold on p (default 0.1)")
@@ -31,7 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--region", default="alpha", help="'alpha' (|x|<=alpha, default), 'cube' (|x|<=1) or a number")
     p.add_argument("--starts", type=int, default=100, help="random starts (default 100)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--check-runs", default="16,20,25", help="runs to check the surface at (default 16,20,25)")
+    p.add_argument("--check-runs", default=None,
+                   help="runs to check the surface at (default: the study's [paper] best_runs)")
     p.add_argument("--study", help="study folder for physical values (default: the CSV's folder, if it has one)")
     p.add_argument("--json", help="write candidates as JSON here")
 

@@ -21,11 +21,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run", type=int, default=None, help="outlier run id (default: drawn with the seed)")
     p.add_argument("--center", type=int, default=None, help="centre points (default 2 for k=5, else 4)")
     p.add_argument("--extra-axial", default="", help="further axial distances, e.g. 0.5")
-    p.add_argument("--base", default="random", choices=("random", "paper"), help="base quadratic")
+    p.add_argument("--base", default="random", choices=("random", "paper"),
+                   help="base quadratic: random, or the paper's printed surface of --study ([paper.surface])")
+    p.add_argument("--study", default=None, help="--base paper: the study whose [paper.surface] is the base")
     p.add_argument("--no-shuffle", action="store_true", help="run order = standard order")
 
 
 def run(args: argparse.Namespace) -> int:
     print(write_generated(args.out, args.k, args.kind, args.factor, args.size, args.noise, args.seed, args.level,
-                          args.run, not args.no_shuffle, args.center, args.base, args.extra_axial))
+                          args.run, not args.no_shuffle, args.center, args.base, args.extra_axial, args.study))
     return 0

@@ -20,6 +20,7 @@ import functools
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +31,9 @@ from analysis.study import run_files
 from analysis.stats.design import design_from_study
 from analysis.stats.error_metrics import sigma_pct
 from analysis.errors import InputError
-from analysis.model.flow_field import analyse_flow
+from analysis.model.flow_field import analyse_flow, particle_of_study
 from analysis.study.frames import FRAMES_FILE, read_frames
-from analysis.study.presets import run_folder
+from analysis.study.presets import load_template, run_folder
 from analysis.study.definition import Study, load_study
 
 STATUSES = ("ok", "inconsistent", "failed", "missing")
@@ -98,9 +99,9 @@ def summary_row(summary: dict, phi_exp: float) -> dict:
 FLOW_COLUMNS = ("flow_layer_depth_dp", "surface_velocity")
 
 
-def flow_columns(folder: str, summary: dict) -> dict:
+def flow_columns(folder: str, summary: dict, study: Study) -> dict:
     """The two flow observables of a finished run's measuring phase, from its frames (NaN without frames,
-    for a failed run, or when the flow cannot be read); depth in particle diameters, velocity in m/s."""
+    for a failed run, or when the flow cannot be read); depth in the study's particle diameters, velocity in m/s."""
     out = dict.fromkeys(FLOW_COLUMNS, math.nan)
     if isinstance(summary.get("flow"), dict):          # recorded by the run itself (runs since 2026-12-16 17:00)
         out["flow_layer_depth_dp"] = _num(summary["flow"].get("flowing_layer_depth_dp"))
@@ -110,8 +111,11 @@ def flow_columns(folder: str, summary: dict) -> dict:
         return out
     pr = summary.get("preset_settings") or {}
     try:
+        tpl = os.path.join(study.directory, str(pr.get("template", "clump_template.json")))
+        particle = particle_of_study(study, load_template(tpl) if os.path.isfile(tpl) else None)
         depth, velocity = _flow_from_frames(os.path.abspath(folder), str(summary.get("sha256")),
-                                            0.5 * float(pr["drum_diameter"]), float(pr["drum_length"]))
+                                            0.5 * float(pr["drum_diameter"]), float(pr["drum_length"]),
+                                            particle.diameter, particle.volume)
     except (InputError, KeyError, ValueError, TypeError):
         return out
     out["flow_layer_depth_dp"] = _num(depth)
@@ -120,11 +124,13 @@ def flow_columns(folder: str, summary: dict) -> dict:
 
 
 @functools.lru_cache(maxsize=512)
-def _flow_from_frames(folder: str, summary_sha: str, drum_radius: float, drum_length: float) -> tuple:
+def _flow_from_frames(folder: str, summary_sha: str, drum_radius: float, drum_length: float, d_p: float,
+                      volume: float) -> tuple:
     """(flowing-layer depth [d_p], surface velocity [m/s]) from a run's frames, computed once per process for
     a given run folder and summary checksum (0.5 s a run; the report, the loop and the cross-check table
     collect the same runs several times)."""
-    fa = analyse_flow(read_frames(folder), drum_radius, drum_length=drum_length)
+    from analysis.model.flow_field import Particle
+    fa = analyse_flow(read_frames(folder), drum_radius, Particle(d_p, volume), drum_length=drum_length)
     return fa.layer.depth_dp, fa.surface_velocity_m_s
 
 
@@ -136,11 +142,17 @@ def _empty_row(reason: str) -> dict:
     return row
 
 
-def collect(study_dir: str | Path, preset: str, phi_exp: float | None = None, flow: bool = True) -> pd.DataFrame:
+def as_study(study: Study | str | Path) -> Study:
+    """``study`` itself, or the study its folder holds (loaded and validated)."""
+    return study if isinstance(study, Study) else load_study(study)
+
+
+def collect(study_dir: Study | str | Path, preset: str, phi_exp: float | None = None,
+            flow: bool = True) -> pd.DataFrame:
     """One row per design run of ``preset`` (see module doc); ``phi_exp`` default: the study's angle. ``flow``
     False: the flow columns stay NaN for runs whose summary lacks them (reading them from frames costs 0.5 s a
     run), for a caller that does not show them."""
-    study = load_study(study_dir)
+    study = as_study(study_dir)
     if not re.match(r"^[A-Za-z0-9_.-]+$", str(preset)):
         raise InputError(f"preset {preset!r}: only letters, digits and _ . - are allowed")
     if preset not in study.presets and not (study.directory / "runs" / preset).is_dir():
@@ -165,7 +177,7 @@ def collect(study_dir: str | Path, preset: str, phi_exp: float | None = None, fl
             row = _empty_row(mm)
         else:
             row = summary_row(s, phi_exp)
-            row.update(flow_columns(folder, s) if flow else dict.fromkeys(FLOW_COLUMNS, math.nan))
+            row.update(flow_columns(folder, s, study) if flow else dict.fromkeys(FLOW_COLUMNS, math.nan))
         row.update({"run": run, **{k: float(d[k]) for k in keys}, **{n: float(d[n]) for n in names},
                     "folder": os.path.relpath(folder, study.directory)})
         rows.append(row)
@@ -203,14 +215,14 @@ def fit_exclusions(df: pd.DataFrame) -> dict[int, str]:
     return out
 
 
-def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None = None,
+def confirmation_runs(study_dir: Study | str | Path, preset: str, phi_exp: float | None = None,
                       prefix: str = "confirm") -> pd.DataFrame:
     """``<prefix>NN[rRR]/`` run folders of ``preset`` (confirm or transfer; rRR: replicate RR >= 2 of set NN, its
     own seed): folder, set, replicate, description, coded + physical params, angle."""
     if prefix not in CONFIRM_PREFIXES:
         raise ValueError(f"prefix {prefix!r}: one of {CONFIRM_PREFIXES}")
     pattern = re.compile(rf"^{prefix}(\d+)(?:r(\d+))?$")
-    study = load_study(study_dir)
+    study = as_study(study_dir)
     phi_exp = float(study.experiment["dynamic_angle_deg"]) if phi_exp is None else float(phi_exp)
     base = study.directory / "runs" / preset
     rows = []
@@ -230,6 +242,24 @@ def confirmation_runs(study_dir: str | Path, preset: str, phi_exp: float | None 
         rows.append(row)
     df = pd.DataFrame(rows)
     return study.to_coded(df) if len(df) else df
+
+
+@dataclass(frozen=True)
+class PresetRuns:
+    """Everything a preset's folder holds, read once: the design's runs (:func:`collect`) and the confirmation and
+    transfer runs (:func:`confirmation_runs`)."""
+    study: Study
+    preset: str
+    design: pd.DataFrame
+    confirm: pd.DataFrame
+    transfer: pd.DataFrame
+
+
+def collect_preset(study: Study | str | Path, preset: str) -> PresetRuns:
+    """One pass over ``runs/<preset>/``: the design runs and the confirmation and transfer runs."""
+    study = as_study(study)
+    return PresetRuns(study, preset, collect(study, preset), confirmation_runs(study, preset),
+                      confirmation_runs(study, preset, prefix="transfer"))
 
 
 def write_results(df: pd.DataFrame, path: str | Path) -> Path:

@@ -119,10 +119,11 @@ def _frame(fit: Fit, pts: list[np.ndarray], level: float, study=None) -> pd.Data
     return df
 
 
-def calibrate(fit: Fit, target: float = 52.6, region: str | float = "alpha", n_starts: int = 100,
-              seed: int = 0, level: float = 0.95, check_runs: Sequence[int] = (16, 20, 25),
+def calibrate(fit: Fit, target: float, region: str | float = "alpha", n_starts: int = 100,
+              seed: int = 0, level: float = 0.95, check_runs: Sequence[int] = (),
               study=None) -> Calibration:
-    """Parameter sets predicted to give ``target`` deg inside the region; see module doc."""
+    """Parameter sets predicted to give ``target`` deg (the study's experiment) inside the region, and the surface
+    at the runs ``check_runs`` (e.g. the study's [paper] best_runs); see module doc."""
     bound = region_bound(fit, region)
     rng = np.random.default_rng(seed)
     k = len(fit.factors)
@@ -192,7 +193,7 @@ def refine(fit: Fit, x: Sequence[float], measured_deg: float, target: float, bou
     return out
 
 
-def calibrate_csv(data: str, target: float, region: str | float = "alpha", n_starts: int = 100, seed: int = 0,
+def calibrate_csv(data: str, target: float | None = None, region: str | float = "alpha", n_starts: int = 100, seed: int = 0,
                   check_runs: str | None = None, study_dir: str | None = None, response: str = "phi",
                   exclude: str | None = None, alpha: float = 0.1, hierarchical: bool = False,
                   json_path: str | None = None) -> str:
@@ -211,8 +212,14 @@ def calibrate_csv(data: str, target: float, region: str | float = "alpha", n_sta
     fit, df = fit_csv(data, response, exclude, alpha, hierarchical)
     where = study_dir or os.path.dirname(os.path.abspath(data))
     study = load_study(where) if study_dir or os.path.isfile(os.path.join(where, "study.toml")) else None
+    if target is None:             # the study's experiment, never a number of the code's
+        if study is None:
+            raise InputError("calibrate --data: give --target DEG (no study.toml beside the CSV to take it from)")
+        target = float(study.experiment["dynamic_angle_deg"])
+    if check_runs is None:         # the study's [paper] best runs (none without a paper)
+        check_runs = ",".join(map(str, study.paper["best_runs"])) if study is not None else ""
     checks = [r for r in parse_runs(check_runs, df, "--check-runs") if r in set(df["run"])] \
-        if "run" in df.columns else []
+        if "run" in df.columns and check_runs else []
     cal = calibrate(fit, target, region, n_starts, seed, check_runs=checks, study=study)
     names = {f.key: f.name for f in study.factors} if study else None
     if json_path:

@@ -1,7 +1,9 @@
 """One rotating-drum run of the study (a YADE script; launch with yade_scripts/yade_job.py).
 
 Parameters come from one line of a yade-batch job table (``YADE_BATCH=table:line``) via
-``readParamsFromTable``, or the defaults below (the centre point) when run alone:
+``readParamsFromTable``; the preset's settings from ``<study>/runs/<preset>/preset.json``, written by the campaign
+that wrote the table, whose digest must be the line's ``preset_digest`` (else the job is refused in one line, exit
+2). Run alone, it takes the defaults below (the centre point) and resolves the preset from study.toml:
 
     yade_scripts/yade_job.py -x yade_scripts/drum.py            # centre point, smoke preset
 
@@ -24,7 +26,7 @@ utils.readParamsFromTable(
     noTableOk=True,
     run=27, shear_modulus=6.0e6, restitution=0.5, static_friction=0.5, rolling_friction=0.125,
     interface_energy=0.06, poisson_ratio=0.25,
-    preset="smoke", study="studies/acerola_ccd", out="", seed=0, measure_time=0.0,
+    preset="smoke", study="studies/acerola_ccd", out="", seed=0, measure_time=0.0, preset_digest="",
 )
 from yade.params import table  # noqa: E402
 

@@ -24,7 +24,8 @@ from analysis.model.contact_params import effective_modulus, rayleigh_time, youn
 from analysis.errors import InputError
 from analysis.model.flow_field import flow_summary
 from analysis.model.packing import place_particles
-from analysis.study.presets import load_template, preset_settings, run_folder, validate_params, with_measure_time
+from analysis.study.presets import load_template, run_folder, validate_params, with_measure_time
+from analysis.study.request import Preset, read_preset_file, resolve_preset
 from analysis.model import run_stats
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
@@ -66,12 +67,20 @@ class DrumRun:
     """State and phases of one run."""
 
     def __init__(self, params: dict, study_dir: str, preset_name: str, out_dir: str, seed: int,
-                 measure_time: float = 0.0):
+                 measure_time: float = 0.0, preset: Preset | None = None):
         """``measure_time`` > 0 [simulated s]: a measuring phase of exactly that length (the preset's
-        measure_min_time = measure_max_time = it; a confirmation's longer window); 0: the preset's."""
+        measure_min_time = measure_max_time = it; a confirmation's longer window); 0: the preset's.
+
+        ``preset``: the settings the campaign resolved (:func:`run_from_table` reads them from
+        ``runs/<preset>/preset.json`` and checks their digest against the job table's). None is the fallback of
+        the callers without a campaign (drum.py started without a job table, bench/speed/jkr_cost.py, the study's
+        measurement scripts that build a DrumRun themselves): the preset is then resolved from study.toml as it
+        is now (analysis.study.request.resolve_preset)."""
         self.study = load_study(study_dir)
         self.preset_name = preset_name
-        self.preset = with_measure_time(preset_settings(self.study, preset_name), measure_time)
+        resolved = preset if preset is not None else resolve_preset(self.study, preset_name)
+        self.preset_digest = resolved.digest
+        self.preset = with_measure_time(resolved.as_dict(), measure_time)
         self.params = params
         self.out_dir = out_dir
         self.work = out_dir + ".partial"
@@ -414,7 +423,7 @@ class DrumRun:
             "run": int(self.params.get("run", 0)), "description": self.params.get("description", ""),
             "preset": self.preset_name, "study": self.study.name, "seed": self.seed,
             "params": {k: float(self.params[k]) for k in PARAM_NAMES},
-            "preset_settings": pr,
+            "preset_settings": pr, "preset_digest": self.preset_digest,
             "angle": angle, "com_angle": com_angle,
             "wall_rotation_ratio": run_stats.wall_rotation_ratio(st.rows),
             "phases": {"settled_s": self.state.t_settled, "steady_s": self.state.t_steady,
@@ -471,6 +480,13 @@ def run_from_table(table, yade_batch: str) -> int:
     # so the centre replicates measure pure error; a table 'seed' column overrides it
     seed = int(table.seed) or (load_study(study_dir).seed + params["run"])
     measure_time = float(table.measure_time)
+    resolved = None           # drum.py alone (no job table): the preset as study.toml has it now (DrumRun)
+    if yade_batch:            # a job-table line: the settings its campaign resolved, with the table's digest
+        try:
+            resolved = read_preset_file(study_dir, preset, str(table.preset_digest or ""))
+        except InputError as exc:
+            print(f"drum: refused: {exc}", file=sys.stderr, flush=True)
+            return 2
     if run_files.is_complete(out):
         print(f"drum: {out} already complete, nothing to do")
         return 0
@@ -484,7 +500,7 @@ def run_from_table(table, yade_batch: str) -> int:
     if run_files.is_complete(out):          # published by another job between the first check and the lock
         print(f"drum: {out} already complete, nothing to do")
         return 0
-    run = DrumRun(params, study_dir, preset, out, seed, measure_time)
+    run = DrumRun(params, study_dir, preset, out, seed, measure_time, resolved)
     if not run.resume():
         run_files.start_work_dir(run.work)
         run.build()

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from analysis.stats.design import write_design_jobtable
+from analysis.runs.request import write_request_jobtable
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,5 +14,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    write_design_jobtable(args.study, args.out, args.preset, args.threads)
+    write_request_jobtable(args.study, args.out, args.preset, args.threads)
     return 0

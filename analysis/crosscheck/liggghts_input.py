@@ -37,7 +37,8 @@ from analysis.errors import InputError
 from analysis.model.contact_params import rayleigh_time, young_from_shear
 from analysis.stats.design import design_from_study
 from analysis.study.definition import Study
-from analysis.study.presets import load_template, preset_settings
+from analysis.study.presets import load_template
+from analysis.study.request import resolve_preset
 
 COHESION_MODES = ("matched", "off")
 # rolling lever: 'rstar' = the run's mu_r as written (LIGGGHTS's lever R*: r/2 sphere-sphere, r on the wall);
@@ -187,7 +188,7 @@ def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "ma
         raise InputError(f"insert floor {insert_floor!r} drum radii: allowed -0.5 to 0.5")
     if lever not in LEVER_MODES:
         raise InputError(f"lever {lever!r} (allowed: {', '.join(LEVER_MODES)})")
-    s = preset_settings(study, preset)
+    s = resolve_preset(study, preset).settings    # one design run, no campaign: resolved here
     tpl = load_template(os.path.join(study.directory, s["template"]))
     p = design_row(study, run)
     nu = float(study.material["poisson_ratio"])

@@ -29,6 +29,7 @@ import numpy as np
 
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
+from analysis.runs.request import build_request, start_campaign
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.stats.design import design_from_study
 from analysis.stats.sequential import Calibrator, Evaluation, point_stats, Proposal, SlotState, Space, Standard
@@ -36,7 +37,7 @@ from analysis.study import run_files
 from analysis.study.preflight import preflight
 from analysis.study.definition import load_study, Study
 from analysis.study.jobtable import named_run_row
-from analysis.study.presets import preset_settings
+from analysis.study.request import Preset
 
 RUN_BASE = 700            # calibNN: run id 700 + NN
 PREFIX = "calib"
@@ -265,9 +266,10 @@ def finished_evaluations(study: Study, runs_dir: Path) -> list[Evaluation]:
     return out
 
 
-def calib_row(study: Study, name: str, run: int, x, study_dir: str, preset: str, threads: int,
+def calib_row(study: Study, name: str, run: int, x, study_dir: str, preset: Preset, threads: int,
               measure_time: float) -> dict[str, str]:
-    """The job-table row of one calibration run (physical values, out folder, its measuring window)."""
+    """The job-table row of one calibration run of the resolved ``preset`` (physical values, out folder, its
+    measuring window)."""
     return named_run_row(study, name, run, physical(study, x), os.path.relpath(study_dir), preset, threads,
                          measure_time)
 
@@ -291,8 +293,9 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
             raise InputError(f"{flag} {v!r}: must be an integer >= 1")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise InputError(f"--budget {budget!r}: must be an integer >= 0")
-    study = load_study(study_dir)
-    n_particles = int(preset_settings(study, preset)["n_particles"])
+    req = build_request(study_dir, preset)      # the settings of every round, whatever study.toml says later
+    study = req.study
+    n_particles = int(req.preset.settings["n_particles"])
     space, std = space_of(study), standard_of(study)
     runs_dir = study.directory / "runs" / preset
     preflight(runs_dir, min(batch, budget), n_particles, also_writes=[study.directory / "report" / preset])
@@ -336,7 +339,7 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
         write_outputs(study, cal, "running", study.directory / "report" / preset, runs_dir, None)
 
     def evaluate(proposals, round_no):
-        rows = [calib_row(study, p.name, RUN_BASE + int(p.name[len(PREFIX):]), p.x, study_dir, preset, threads,
+        rows = [calib_row(study, p.name, RUN_BASE + int(p.name[len(PREFIX):]), p.x, study_dir, req.preset, threads,
                           measure) for p in proposals]
         folders = [(int(r["run"]), str(runs_dir / r["description"])) for r in rows]
         todo = [r for r, (_, f) in zip(rows, folders) if not run_files.is_complete(f)]
@@ -344,6 +347,7 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
             preflight(runs_dir, len(todo), n_particles, also_writes=[study.directory / "report" / preset])
             with PipelineLock(str(runs_dir)):
                 stop_leftover_jobs(str(runs_dir), out, label="calibrate")
+                start_campaign(req, out, "calibrate")
                 run_batch(str(runs_dir), "calibrate.table", todo, lambda: folder_states(folders),
                           jobs or len(todo), threads, poll_s, out, label="calibrate", launcher=launcher)
         got = []

@@ -32,6 +32,7 @@ from analysis.paths import LAUNCHER
 from analysis.report import document
 from analysis.runs.slurm.scripts import partition_and_account
 from analysis.runs.slurm.submit import submit
+from analysis.runs.request import build_request, start_campaign
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.results import runs_table as results
 from analysis.stats.calibration import calibrate, refine
@@ -39,7 +40,8 @@ from analysis.study import run_files
 from analysis.study.definition import load_study
 from analysis.study.jobtable import named_run_row, PARAM_COLUMNS
 from analysis.study.preflight import preflight
-from analysis.study.presets import check_measure_time, preset_settings
+from analysis.study.presets import check_measure_time
+from analysis.study.request import Preset
 
 # surface the sets are calibrated on -> (folder prefix, run id base)
 SOURCES: dict[str, tuple[str, int]] = {"preset": ("confirm", 900), "table2": ("transfer", 950)}
@@ -97,9 +99,9 @@ def replicate_name(prefix: str, k: int, r: int) -> str:
     return f"{prefix}{k:02d}" if r == 1 else f"{prefix}{k:02d}r{r:02d}"
 
 
-def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: str, threads: int,
+def job_rows(study, sets: pd.DataFrame, study_dir: str, preset: Preset, threads: int,
              source: str = "preset", replicates: int = 1, measure_time: float = 0.0) -> list[dict[str, str]]:
-    """Job-table rows of the sets: description confirmKK[rRR] (transfer...), run 900 (950) + k (+ 1000 (r - 1)),
+    """Job-table rows of the sets (of the resolved ``preset``): description confirmKK[rRR] (transfer...), run 900 (950) + k (+ 1000 (r - 1)),
     physical values, out; ``measure_time`` > 0 [simulated s]: a column fixing the measuring phase's length
     (yade_scripts/drum.py). Replicates differ only in run id, hence seed, hence fill."""
     prefix, base = check_source(source)
@@ -208,13 +210,13 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     if measure_time is not None:
         check_measure_time(measure_time)
     prefix, _ = check_source(source)
-    study = load_study(study_dir)
-    preset_settings(study, preset)
+    req = build_request(study_dir, preset)
+    study = req.study
     runs_dir = Path(study_dir) / "runs" / preset
     plan = _load_or_make_plan(study_dir, preset, n_sets, new, source, write=not dry_run, measure_time=measure_time)
     sets = pd.DataFrame(plan["sets"][:n_sets])
     window = float(plan.get("measure_time_s", 0.0))
-    rows = job_rows(study, sets, study_dir, preset, threads, source, replicates, window)
+    rows = job_rows(study, sets, study_dir, req.preset, threads, source, replicates, window)
     folders = [(int(row["run"]), str(runs_dir / row["description"])) for row in rows]
 
     def unfinished() -> list[int]:
@@ -232,15 +234,16 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
         partition, account = partition_and_account(partition, account)
         collect = (f"confirm --study {os.path.abspath(study_dir)} --preset {preset} --sets {n_sets} "
                    f"--replicates {replicates} --surface {source} --threads {threads} --collect-only")
-        return submit(study, study_dir, preset, rows, lambda verify: folder_states(folders, verify=verify),
+        return submit(req, rows, lambda verify: folder_states(folders, verify=verify),
                       unfinished, threads,
                       partition, account, dry_run, wait, poll_s, out, name=prefix, collect_args=collect,
                       verb="confirm" if source == "preset" else "transfer")
     if todo and not collect_only:
-        preflight(runs_dir, len(todo), int(preset_settings(study, preset)["n_particles"]),
+        preflight(runs_dir, len(todo), int(req.preset.settings["n_particles"]),
                   also_writes=[study.directory / "report" / preset] if report else [])
         with PipelineLock(str(runs_dir)):
             stop_leftover_jobs(str(runs_dir), out, label="confirm")
+            start_campaign(req, out, "confirm")
             run_batch(str(runs_dir), f"{prefix}.table", todo, lambda: folder_states(folders), jobs, threads,
                       poll_s, out, label="confirm", launcher=launcher)
     failed = []

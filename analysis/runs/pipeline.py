@@ -1,7 +1,8 @@
 """``make ccd``: the study's design run through yade-batch, resumable, loud on failure (no YADE).
 
-Steps: validate the study and preset -> find the runs without a finished folder -> write a job
-table of those runs only -> run ``yade-batch`` (through yade_scripts/batch.py, status page on
+Steps: build the request (analysis.runs.request: the study, the preset resolved once, the design, the run ids)
+-> find the runs without a finished folder -> write the preset's ``preset.json`` and a job table of those runs
+only -> run ``yade-batch`` (through yade_scripts/batch.py, status page on
 loopback) with the safe launcher yade_scripts/yade_job.py, J jobs x T threads -> print progress
 (runs done/total, each running job's simulated time against its target, ETA) -> check every run's
 own summary (yade-batch exits 0 even when a job fails) -> collect the results CSV -> report.
@@ -23,11 +24,10 @@ from analysis.errors import InputError
 from analysis.paths import ROOT
 from analysis.study.preflight import preflight
 from analysis.runs.batch_runner import PipelineLock, RunState, folder_states, run_batch, stop_leftover_jobs
-from analysis.stats.design import design_from_study
+from analysis.runs.request import build_request, design_rows, start_campaign
 from analysis.study import run_check, run_files
-from analysis.study.definition import load_study
-from analysis.study.jobtable import jobtable_rows
-from analysis.study.presets import preset_settings, run_folder
+from analysis.study.presets import run_folder
+from analysis.study.request import Request
 
 
 def run_states(study_dir: str, preset: str, runs: list[int], verify: bool = False) -> list[RunState]:
@@ -45,50 +45,39 @@ def _check_shell_safe(what: str, path: str) -> None:
                          f"shell (allowed: letters, digits and _ . / + -)")
 
 
-def check_request(study, design, preset: str, runs: list[int] | None, jobs: int, threads: int,
-                  study_dir: str) -> tuple[list[int], list[dict]]:
-    """Validate everything a pipeline run needs before anything starts; (run ids, job-table rows)."""
-    all_runs = [int(r) for r in design["run"]]
-    if runs:
-        unknown = sorted(set(runs) - set(all_runs))
-        if unknown:
-            raise InputError(f"--runs: unknown run id {unknown[0]} (design has {all_runs[0]}..{all_runs[-1]})")
-        all_runs = [r for r in all_runs if r in runs]
+def check_options(jobs: int, threads: int, study_dir: str) -> None:
+    """Validate the run-time options of a pipeline before anything starts (the request itself is checked by
+    analysis.runs.request.build_request)."""
     for flag, v in (("--jobs", jobs), ("--threads", threads)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InputError(f"{flag} {v!r}: must be an integer >= 1")
     for what, path in (("--study", study_dir), ("project folder", str(ROOT))):
         _check_shell_safe(what, path)
-    rows = jobtable_rows(study, design[design["run"].isin(all_runs)], preset=preset, threads=threads,
-                         study_ref=os.path.relpath(study_dir))
-    return all_runs, rows
 
 
 def run_ccd(study_dir: str, preset: str, jobs: int = 2, threads: int = 1, poll_s: float = 15.0,
             runs: list[int] | None = None, report: bool = True, out=sys.stdout) -> int:
     """The whole pipeline; returns the exit status (0 ok, 1 some run failed, 2 bad input)."""
-    study = load_study(study_dir)
-    preset_settings(study, preset)           # validates the preset before anything starts
-    design = design_from_study(study)
-    all_runs, rows = check_request(study, design, preset, runs, jobs, threads, study_dir)
+    req = build_request(study_dir, preset, runs)
+    check_options(jobs, threads, study_dir)
+    rows = design_rows(req, threads)          # centre points first
     if not math.isfinite(poll_s) or poll_s <= 0:
         raise InputError(f"--poll {poll_s!r}: must be a number of seconds > 0")
-    runs_dir = os.path.join(study_dir, "runs", preset)
+    runs_dir = req.runs_dir
+    all_runs = list(req.runs)
     pending = [s.run for s in run_states(study_dir, preset, all_runs) if s.status != "done"]
-    preflight(runs_dir, len(pending), int(preset_settings(study, preset)["n_particles"]),
+    preflight(runs_dir, len(pending), int(req.preset.settings["n_particles"]),
               also_writes=[os.path.join(study_dir, "results", preset), os.path.join(study_dir, "report", preset)]
               if report else [])
     with PipelineLock(runs_dir):
         stop_leftover_jobs(runs_dir, out)
-        todo = runs_to_compute(study, study_dir, preset, design, all_runs, out)
+        todo = runs_to_compute(req, out)
         done0 = len(all_runs) - len(todo)
-        print(f"[ccd] study {study.name}, preset {preset}: {len(all_runs)} runs, {done0} already finished, "
+        print(f"[ccd] study {req.study.name}, preset {preset}: {len(all_runs)} runs, {done0} already finished, "
               f"{len(todo)} to run ({jobs} jobs x {threads} threads)", file=out, flush=True)
         if todo:
-            # centre points first: they are the reference for the angle, the speed and reproducibility
-            centre = {int(r) for r in design.loc[(design[[f"x{i + 1}" for i in range(len(study.factors))]] == 0)
-                                                 .all(axis=1), "run"]}
-            todo_rows = sorted((r for r in rows if int(r["run"]) in todo), key=lambda r: int(r["run"]) not in centre)
+            start_campaign(req, out)          # the settings the queued jobs read, whatever study.toml says later
+            todo_rows = [r for r in rows if int(r["run"]) in todo]
             rc = run_batch(runs_dir, "jobs.table", todo_rows, lambda: run_states(study_dir, preset, all_runs),
                            jobs, threads, poll_s, out)
             if rc not in (0, None):
@@ -96,10 +85,10 @@ def run_ccd(study_dir: str, preset: str, jobs: int = 2, threads: int = 1, poll_s
         return finish_ccd(study_dir, preset, all_runs, report, out)
 
 
-def runs_to_compute(study, study_dir: str, preset: str, design, all_runs: list[int], out) -> list[int]:
-    """Run ids without a valid finished folder (damaged or stale ones are moved aside first)."""
-    set_aside_bad_runs(study, study_dir, preset, design, all_runs, out)
-    return [s.run for s in run_states(study_dir, preset, all_runs) if s.status != "done"]
+def runs_to_compute(req: Request, out) -> list[int]:
+    """Run ids of the request without a valid finished folder (damaged or stale ones are moved aside first)."""
+    set_aside_bad_runs(req, out)
+    return [s.run for s in run_states(req.study_dir, req.preset.name, list(req.runs)) if s.status != "done"]
 
 
 def finish_ccd(study_dir: str, preset: str, all_runs: list[int], report: bool, out) -> int:
@@ -125,29 +114,29 @@ def collect_ccd(study_dir: str, preset: str, runs: list[int] | None = None, thre
                 report: bool = True, out=sys.stdout) -> int:
     """The end of ``make ccd`` alone (what the SLURM collect job runs): validate, then :func:`finish_ccd`
     under the study/preset's pipeline lock. Computes nothing."""
-    study = load_study(study_dir)
-    preset_settings(study, preset)
-    design = design_from_study(study)
-    all_runs, _ = check_request(study, design, preset, runs, 1, threads, study_dir)
-    with PipelineLock(os.path.join(study_dir, "runs", preset)):
-        return finish_ccd(study_dir, preset, all_runs, report, out)
+    req = build_request(study_dir, preset, runs)
+    check_options(1, threads, study_dir)
+    with PipelineLock(req.runs_dir):
+        return finish_ccd(study_dir, preset, list(req.runs), report, out)
 
 
-def _stale_reason(summary: dict, design_row, study, preset: str, run: int) -> str | None:
-    """Why a valid summary does not belong to this design line (None if it does)."""
+def _stale_reason(summary: dict, req: Request, run: int) -> str | None:
+    """Why a valid summary does not belong to this request's design line of ``run`` (None if it does)."""
+    preset = req.preset.name
     if summary.get("run") != run:
         return f"summary is of run {summary.get('run')!r}"
     if summary.get("preset") != preset:
         return f"summary is of preset {summary.get('preset')!r}"
     params = summary.get("params") or {}
-    want = {f.name: float(design_row[f.name]) for f in study.factors}
-    want["poisson_ratio"] = float(study.material["poisson_ratio"])
+    design_row = req.design_row(run)
+    want = {f.name: float(design_row[f.name]) for f in req.study.factors}
+    want["poisson_ratio"] = float(req.study.material["poisson_ratio"])
     for k, v in want.items():
         got = params.get(k)
         if not isinstance(got, (int, float)) or not math.isclose(got, v, rel_tol=1e-9, abs_tol=0.0):
             return f"summary {k} = {got!r} but the study now has {v!r}"
     ran_with = summary.get("preset_settings") or {}
-    now = preset_settings(study, preset)
+    now = req.preset.settings
     changed = sorted(k for k in now if k in ran_with and ran_with[k] != now[k])
     if changed:
         k = changed[0]
@@ -155,18 +144,18 @@ def _stale_reason(summary: dict, design_row, study, preset: str, run: int) -> st
     return None
 
 
-def set_aside_bad_runs(study, study_dir: str, preset: str, design, runs: list[int], out) -> list[int]:
-    """Move finished-looking run folders that are damaged or stale to ``runNN.bad-<time>``; their ids."""
+def set_aside_bad_runs(req: Request, out) -> list[int]:
+    """Move the request's finished-looking run folders that are damaged or stale to ``runNN.bad-<time>``; their ids."""
     moved = []
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    for r in runs:
-        folder = run_folder(study_dir, preset, r)
+    for r in req.runs:
+        folder = run_folder(req.study_dir, req.preset.name, r)
         if not os.path.isdir(folder):
             continue
         summ = run_files.read_summary(folder)
         why = run_check.check_run(folder, summ)
         if why is None:
-            why = _stale_reason(summ, design[design["run"] == r].iloc[0], study, preset, r)
+            why = _stale_reason(summ, req, r)
         if why is None:
             continue
         dest, k = f"{folder}.bad-{stamp}", 1

@@ -16,8 +16,8 @@ from analysis.report import screen_report
 from analysis.results import screen as sc
 from analysis.results.residual_loop import residual_frame
 from analysis.runs.pipeline import run_ccd
+from analysis.runs.request import build_request
 from analysis.study.definition import load_study
-from analysis.study.presets import preset_settings
 from analysis.study.run_files import json_safe, REPORT_DIGITS, write_text_atomic
 
 
@@ -31,7 +31,7 @@ def plan(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = No
         raise InputError(f"{study.path}: no [screen] section (its baseline preset and point rules): add one, "
                          f"or give --baseline and --points")
     base = baseline or rules["baseline"]
-    preset_settings(study, base)
+    runs = set(build_request(study_dir, base).runs)      # the baseline resolves (its runs are only read)
     if points:
         why = [{"run": int(r), "why": "given"} for r in points]
     else:
@@ -41,18 +41,12 @@ def plan(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = No
         why = sc.select_points(df, base, study.factor_keys, rules, study.paper.get("removed_runs", ()))
     auto = [p["run"] for p in why]
     cands = [sc.parse_candidate(s, auto) for s in specs]
-    runs = set(int(r) for r in study_design_runs(study))
     for c in cands:
-        preset_settings(study, c.preset)
+        build_request(study_dir, c.preset)     # each candidate resolves before anything runs
         bad = [r for r in c.points if r not in runs]
         if bad:
             raise InputError(f"candidate '{c.preset}': run {bad[0]} is not a run of the design (1..{max(runs)})")
     return base, why, cands
-
-
-def study_design_runs(study) -> list[int]:
-    from analysis.stats.design import design_from_study
-    return [int(r) for r in design_from_study(study)["run"]]
 
 
 def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = None,

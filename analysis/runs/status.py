@@ -9,9 +9,7 @@ from dataclasses import dataclass
 
 from analysis.runs import pipeline
 from analysis.runs.batch_runner import RunState, read_progress
-from analysis.stats.design import design_from_study
-from analysis.study.definition import load_study
-from analysis.study.presets import preset_settings
+from analysis.runs.request import build_request
 
 
 @dataclass(frozen=True)
@@ -59,11 +57,9 @@ def count_line(counts: dict, total: int, label: str = "ccd") -> str:
 
 def requested_runs(study_dir: str, preset: str, runs: list[int] | None):
     """(study, run ids) of a status request, validated as the run itself would be."""
-    study = load_study(study_dir)
-    preset_settings(study, preset)
-    design = design_from_study(study)
-    all_runs, _ = pipeline.check_request(study, design, preset, runs, 1, 1, study_dir)
-    return study, all_runs
+    req = build_request(study_dir, preset, runs)
+    pipeline.check_options(1, 1, study_dir)
+    return req.study, list(req.runs)
 
 
 def print_status(study, study_dir: str, preset: str, all_runs: list[int], source: str,

@@ -116,18 +116,3 @@ def write_design(study_dir: str, out: str | None = None) -> None:
         print(f"wrote {out} ({len(d)} runs)", file=sys.stderr)
     else:
         d.to_csv(sys.stdout, index=False)
-
-
-def write_design_jobtable(study_dir: str, out: str, preset: str = "paper", threads: int = 1) -> None:
-    """``python3 -m analysis jobtable``: the study's CCD as a yade-batch parameter table, checked by the strict
-    reader the launcher uses."""
-    import os
-    import sys
-    from analysis.study.definition import load_study
-    from analysis.study.jobtable import jobtable_rows, read_jobtable, write_jobtable
-    study = load_study(study_dir)
-    rows = jobtable_rows(study, design_from_study(study), preset=preset, threads=threads,
-                         study_ref=os.path.relpath(study.directory))
-    write_jobtable(out, rows)
-    read_jobtable(out)  # the written table must pass the strict reader
-    print(f"wrote {out} ({len(rows)} jobs, preset {preset!r})", file=sys.stderr)

@@ -4,7 +4,8 @@ YADE's ``readParamsFromTable`` evaluates every cell (except ``description`` and
 ``!`` columns) with Python's ``eval``. So the writer emits only validated
 numbers (``repr`` of a float or int) and plain quoted names matching
 ``^'[A-Za-z0-9_./-]+'$``; the reader accepts nothing else.
-Columns: description run <physical parameters, SI> preset study !OMP_NUM_THREADS.
+Columns: description run <physical parameters, SI> preset preset_digest study !OMP_NUM_THREADS; preset_digest is
+the resolved preset's digest (analysis.study.request), which the drum checks against ``runs/<preset>/preset.json``.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import pandas as pd
 
 from analysis.errors import InputError
 from analysis.study.definition import check_range
+from analysis.study.request import Preset
 from analysis.study.run_files import write_text_atomic
 
 PARAM_COLUMNS = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
@@ -58,11 +60,14 @@ def _param_cells(study, values, range_where: str, cell_where: str) -> dict[str, 
     return cells
 
 
-def jobtable_rows(study, design: pd.DataFrame, preset: str = "paper", threads: int = 1,
+def _preset_cells(preset: Preset) -> dict[str, str]:
+    """The preset's name and digest as plain quoted cells."""
+    return {"preset": quote_name(preset.name, "preset"), "preset_digest": quote_name(preset.digest, "preset digest")}
+
+
+def jobtable_rows(study, design: pd.DataFrame, preset: Preset, threads: int = 1,
                   study_ref: str | None = None) -> list[dict[str, str]]:
-    """Rows (column -> cell text) for the design's runs; physical values in SI."""
-    if study.presets and preset not in study.presets:
-        raise InputError(f"{study.path}: unknown preset {preset!r} (presets: {', '.join(study.presets)})")
+    """Rows (column -> cell text) for the design's runs of the resolved ``preset``; physical values in SI."""
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise InputError(f"job table --threads: {threads!r} must be an integer >= 1")
     ref = study_ref if study_ref is not None else os.path.relpath(study.directory)
@@ -71,7 +76,7 @@ def jobtable_rows(study, design: pd.DataFrame, preset: str = "paper", threads: i
         run = int(r["run"])
         row = {"description": f"run{run:02d}", "run": number_cell(run, f"run {run} column 'run'"),
                **_param_cells(study, r, f"job table run {run}", f"run {run}")}
-        row["preset"] = quote_name(preset, "preset")
+        row.update(_preset_cells(preset))
         row["study"] = quote_name(ref, "study path")
         row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")
         rows.append(row)
@@ -160,15 +165,15 @@ def read_jobtable(path: str | Path) -> list[dict[str, Any]]:
     return out
 
 
-def named_run_row(study, name: str, run: int, params: dict, study_ref: str, preset: str, threads: int,
+def named_run_row(study, name: str, run: int, params: dict, study_ref: str, preset: Preset, threads: int,
                   measure_time: float = 0.0) -> dict[str, str]:
     """The job-table row of one named run outside the design (a confirmation, a calibration run): run id,
-    physical ``params`` (factor name -> value; the study's Poisson ratio), preset, study, out folder
+    physical ``params`` (factor name -> value; the study's Poisson ratio), the resolved preset, study, out folder
     ``<study_ref>/runs/<preset>/<name>``, and ``measure_time`` [simulated s] when > 0 (the drum's measuring window)."""
     row = {"description": name, "run": number_cell(run, f"{name} column 'run'"), **_param_cells(study, params, name, name)}
-    row["preset"] = quote_name(preset, "preset")
+    row.update(_preset_cells(preset))
     row["study"] = quote_name(study_ref, "study path")
-    row["out"] = quote_name(os.path.join(study_ref, "runs", preset, name), "out folder")
+    row["out"] = quote_name(os.path.join(study_ref, "runs", preset.name, name), "out folder")
     if measure_time:
         row["measure_time"] = number_cell(float(measure_time), f"{name} column 'measure_time'")
     row["!OMP_NUM_THREADS"] = number_cell(threads, "!OMP_NUM_THREADS")

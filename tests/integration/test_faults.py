@@ -264,19 +264,17 @@ def finished(tmp_path_factory):
 @pytest.mark.parametrize("name", sorted(CORRUPTIONS))
 def test_each_damage_is_detected_and_set_aside(h, finished, tmp_path, name):
     import shutil
-    from analysis.stats.design import design_from_study
     from analysis.runs.pipeline import set_aside_bad_runs
-    from analysis.study.definition import load_study
+    from analysis.runs.request import build_request
     study = tmp_path / "study"
     shutil.copytree(finished, study)
     folder = _runs(study) / "run27"
     assert run_check.check_run(str(folder)) is None
     CORRUPTIONS[name](folder)
     assert run_check.check_run(str(folder)) is not None
-    st = load_study(study)
     import io
     out = io.StringIO()
-    assert set_aside_bad_runs(st, str(study), "tiny", design_from_study(st), [27, 28], out) == [27]
+    assert set_aside_bad_runs(build_request(str(study), "tiny", [27, 28]), out) == [27]
     assert not folder.exists() and len(list(_runs(study).glob("run27.bad-*"))) == 1
     assert "it will be computed again" in out.getvalue()
 
@@ -285,17 +283,15 @@ def test_stale_run_is_set_aside(h, finished, tmp_path):
     """A valid run whose parameters no longer match the study (levels edited) is not reused."""
     import io
     import shutil
-    from analysis.stats.design import design_from_study
     from analysis.runs.pipeline import set_aside_bad_runs
-    from analysis.study.definition import load_study
+    from analysis.runs.request import build_request
     study = tmp_path / "study"
     shutil.copytree(finished, study)
     toml = study / "study.toml"
     toml.write_text(toml.read_text().replace("levels = [1.178e6, 3.0e6, 6.0e6, 9.0e6, 1.082e7]",
                                              "levels = [2.178e6, 4.0e6, 7.0e6, 10.0e6, 1.182e7]"))
-    st = load_study(study)
     out = io.StringIO()
-    assert set_aside_bad_runs(st, str(study), "tiny", design_from_study(st), [27, 28], out) == [27, 28]
+    assert set_aside_bad_runs(build_request(str(study), "tiny", [27, 28]), out) == [27, 28]
     assert "shear_modulus" in out.getvalue()
 
 

@@ -10,7 +10,8 @@ import os
 from dataclasses import dataclass
 
 from analysis.model.contact_params import rayleigh_time
-from analysis.study.presets import load_template, preset_settings
+from analysis.study.presets import load_template
+from analysis.study.request import Preset
 
 # ---- measured here (2 cores, Debian 12, YADE 2023.02a, 2026-12-13), the basis of --time and --mem ----
 # Slowest paper-preset run so far (run 1: 2572.6 s of wall time for 97 170 steps of 627 clumps, 1 thread,
@@ -45,10 +46,10 @@ def _hms(minutes: int) -> str:
     return f"{d}-{h:02d}:{m:02d}:00" if d else f"{h}:{m:02d}:00"
 
 
-def resources(study, preset: str, shear_moduli: list[float], threads: int) -> Resources:
-    """--cpus-per-task, --mem and --time of one array task of ``preset`` (the largest over the runs given by
-    their shear moduli [Pa]: the stiffest run has the smallest time step, so the most steps)."""
-    s = preset_settings(study, preset)
+def resources(study, preset: Preset, shear_moduli: list[float], threads: int) -> Resources:
+    """--cpus-per-task, --mem and --time of one array task of the resolved ``preset`` (the largest over the runs
+    given by their shear moduli [Pa]: the stiffest run has the smallest time step, so the most steps)."""
+    s = preset.settings
     template = load_template(os.path.join(study.directory, s["template"]))
     r_min = min(sph[3] for sph in template["spheres"])
     nu = float(study.material["poisson_ratio"])

@@ -19,6 +19,7 @@ from analysis.errors import InputError
 from analysis.paths import DRUM, LAUNCHER, ROOT
 from analysis.runs.slurm.commands import array_spec
 from analysis.runs.slurm.resources import COLLECT_MEM, COLLECT_TIME, resources
+from analysis.study.request import Request
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+(,[A-Za-z0-9_.-]+)*$")     # partition list / account name
@@ -61,7 +62,7 @@ def ccd_collect_args(study_dir: str, preset: str, runs_opt: list[int] | None, th
     return f"ccd --study {os.path.abspath(study_dir)} --preset {preset}{runs} --threads {threads} --collect-only"
 
 
-def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending: list[int], threads: int,
+def build_scripts(req: Request, rows: list[dict], pending: list[int], threads: int,
                   runs_opt: list[int] | None, partition: str | None, account: str | None,
                   name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> dict:
     """The array and collect scripts (text) and what they need: {'array', 'collect', 'lines', 'table', ...}.
@@ -70,13 +71,14 @@ def build_scripts(study, study_dir: str, preset: str, rows: list[dict], pending:
     ids to submit. ``name``: "jobs" for the CCD (slurm/jobs.table, array.sbatch, collect.sbatch), else the
     files are slurm/<name>.table, <name>-array.sbatch, <name>-collect.sbatch. ``collect_args``: the collect
     job's ``python3 -m analysis`` arguments (default: the CCD's collect, :func:`ccd_collect_args`)."""
+    study, study_dir, preset = req.study, req.study_dir, req.preset.name
     runs_dir = os.path.abspath(os.path.join(study_dir, "runs", preset))
     slurm_dir = os.path.join(runs_dir, "slurm")
     stem = "" if name == "jobs" else f"{name}-"
     table = os.path.join(slurm_dir, f"{name}.table")
     logs = os.path.join(runs_dir, "logs")
     line_of = {int(r["run"]): i + 2 for i, r in enumerate(rows)}      # header is line 1
-    res = resources(study, preset, [float(r["shear_modulus"]) for r in rows if int(r["run"]) in pending]
+    res = resources(study, req.preset, [float(r["shear_modulus"]) for r in rows if int(r["run"]) in pending]
                     or [float(r["shear_modulus"]) for r in rows], threads)
     common = dict(title=f"study {study.name}, preset {preset} ({os.path.abspath(study_dir)})",
                   job_name=_job_name(study, preset), workdir=os.getcwd(), logs=logs, table=table,

@@ -1,8 +1,9 @@
 """``make ccd SCHEDULER=slurm``: submit the study's pending runs as one job array, then a collect job.
 
-:func:`run_slurm`: validate exactly as the local path (analysis.runs.pipeline.check_request) -> find the
+:func:`run_slurm`: build the request and validate exactly as the local path (analysis.runs.request.build_request,
+analysis.runs.pipeline.check_options) -> find the
 runs without a valid finished folder (pipeline.runs_to_compute: damaged or stale runs are moved aside
-first) -> write a job table of the requested runs, centre points first, to ``runs/<preset>/slurm/jobs.table``
+first) -> write ``runs/<preset>/preset.json`` and a job table of the requested runs, centre points first, to ``runs/<preset>/slurm/jobs.table``
 -> fill the two scripts (analysis.runs.slurm.scripts) into ``runs/<preset>/slurm/`` -> ``sbatch --parsable
 array.sbatch`` with ``--array`` = the table lines of the pending runs only -> ``sbatch --parsable
 --dependency=afterany:<array job> collect.sbatch``. The collect job runs ``python3 -m analysis ccd
@@ -28,10 +29,9 @@ from analysis.runs.slurm.commands import array_spec, client, ended, queued, sbat
 from analysis.runs.slurm.scripts import build_scripts, partition_and_account
 from analysis.runs.slurm.status import status_lines
 from analysis.runs.status import count_line
-from analysis.stats.design import design_from_study
-from analysis.study.definition import load_study
+from analysis.runs.request import build_request, design_rows, start_campaign
 from analysis.study.jobtable import read_jobtable, write_jobtable
-from analysis.study.presets import preset_settings
+from analysis.study.request import Request
 
 
 def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | None = None,
@@ -43,38 +43,36 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
     partition, account = partition_and_account(partition, account)
     if not math.isfinite(poll_s) or poll_s <= 0:
         raise InputError(f"--poll {poll_s!r}: must be a number of seconds > 0")
-    study = load_study(study_dir)
-    preset_settings(study, preset)
-    design = design_from_study(study)
-    all_runs, rows = pipeline.check_request(study, design, preset, runs, 1, threads, study_dir)
+    req = build_request(study_dir, preset, runs)
+    pipeline.check_options(1, threads, study_dir)
     pipeline._check_shell_safe("working folder", os.getcwd())
-    centre = {int(r) for r in design.loc[(design[[f"x{i + 1}" for i in range(len(study.factors))]] == 0)
-                                         .all(axis=1), "run"]}
-    rows = sorted(rows, key=lambda r: int(r["run"]) not in centre)     # centre points first, as locally
+    rows = design_rows(req, threads)     # centre points first, as locally
 
     def track(verify: bool) -> list[RunState]:
-        return pipeline.run_states(study_dir, preset, all_runs, verify=verify)
+        return pipeline.run_states(study_dir, preset, list(req.runs), verify=verify)
 
     def pending_after_set_aside() -> list[int]:
-        return pipeline.runs_to_compute(study, study_dir, preset, design, all_runs, out)
+        return pipeline.runs_to_compute(req, out)
 
-    return submit(study, study_dir, preset, rows, track, pending_after_set_aside, threads, partition, account,
+    return submit(req, rows, track, pending_after_set_aside, threads, partition, account,
                   dry_run, wait, poll_s, out, runs_opt=runs)
 
 
-def submit(study, study_dir: str, preset: str, rows: list[dict], track: Callable[[bool], list[RunState]],
+def submit(req: Request, rows: list[dict], track: Callable[[bool], list[RunState]],
            to_compute: Callable[[], list[int]], threads: int, partition: str | None, account: str | None,
            dry_run: bool, wait: bool, poll_s: float, out, runs_opt: list[int] | None = None,
            name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> int:
     """Submit the job-table ``rows`` whose run ids ``to_compute()`` returns as one array, then the collect job
     (or print the scripts: ``dry_run``), under the preset's lock, refusing while a job of this preset is still
     queued. ``track(verify)``: the states of every run reported on. The runner of ``make ccd``, ``make confirm``
-    and ``make transfer`` with SCHEDULER=slurm. 0 once submitted (``wait``: the collect job's exit status)."""
-    runs_dir = os.path.join(study_dir, "runs", preset)
+    and ``make transfer`` with SCHEDULER=slurm; ``req``: the campaign's request, whose preset.json is written with
+    the job table. 0 once submitted (``wait``: the collect job's exit status)."""
+    study, study_dir, preset = req.study, req.study_dir, req.preset.name
+    runs_dir = req.runs_dir
     label = verb
     if dry_run:
         pending = [s.run for s in track(True) if s.status != "done"]
-        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs_opt, partition, account,
+        sc = build_scripts(req, rows, pending, threads, runs_opt, partition, account,
                            name, collect_args, verb)
         _print_plan(sc, study, preset, len(rows), pending, out, dry=True, label=label)
         return 0
@@ -87,10 +85,11 @@ def submit(study, study_dir: str, preset: str, rows: list[dict], track: Callable
             raise InputError(f"{runs_dir}: SLURM job(s) {', '.join(jobs)} of this study and preset are still queued "
                              f"or running; wait for them (make ccd-status SCHEDULER=slurm) or scancel them first")
         pending = to_compute()
-        sc = build_scripts(study, study_dir, preset, rows, pending, threads, runs_opt, partition, account,
+        sc = build_scripts(req, rows, pending, threads, runs_opt, partition, account,
                            name, collect_args, verb)
         os.makedirs(sc["slurm_dir"], exist_ok=True)
         os.makedirs(sc["logs"], exist_ok=True)
+        start_campaign(req, out, label)           # the settings the array's tasks read
         write_jobtable(sc["table"], rows)
         read_jobtable(sc["table"])            # the launcher refuses anything else; fail here, early
         for key in ("array", "collect"):

@@ -10,6 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis.study.request import resolve_preset
+
 from analysis.runs import confirm
 
 from analysis.errors import InputError
@@ -42,7 +44,8 @@ def test_sets_lie_on_the_target_level_inside_the_design_box(study_dir):
 
 def test_job_rows_parse_back_to_the_sets(study_dir):
     sets, _ = confirm.calibrated_sets(str(study_dir), PRESET, 2)
-    rows = confirm.job_rows(load_study(study_dir), sets, str(study_dir), PRESET, threads=1)
+    study = load_study(study_dir)
+    rows = confirm.job_rows(study, sets, str(study_dir), resolve_preset(study, PRESET), threads=1)
     path = study_dir / "t.table"
     write_jobtable(path, rows)
     back = read_jobtable(path)
@@ -68,7 +71,7 @@ def test_replicates_get_their_own_folder_run_id_and_seed(study_dir):
     study = load_study(study_dir)
     sets, _ = confirm.calibrated_sets(str(study_dir), PRESET, 2, n_starts=8)
     sets["name"] = ["confirm01", "confirm02"]
-    rows = confirm.job_rows(study, sets, str(study_dir), PRESET, 1, replicates=3)
+    rows = confirm.job_rows(study, sets, str(study_dir), resolve_preset(study, PRESET), 1, replicates=3)
     assert [r["description"] for r in rows] == ["confirm01", "confirm02", "confirm01r02", "confirm02r02",
                                                 "confirm01r03", "confirm02r03"]
     assert [int(r["run"]) for r in rows] == [901, 902, 1901, 1902, 2901, 2902]
@@ -86,10 +89,10 @@ def test_a_longer_measuring_window_goes_into_the_table_and_the_plan(tmp_path):
     study = load_study(d)
     sets, _ = confirm.calibrated_sets(str(d), PRESET, 1, n_starts=8)
     sets["name"] = ["confirm01"]
-    rows = confirm.job_rows(study, sets, str(d), PRESET, 1, replicates=2, measure_time=4.5)
+    rows = confirm.job_rows(study, sets, str(d), resolve_preset(study, PRESET), 1, replicates=2, measure_time=4.5)
     write_jobtable(d / "t.table", rows)
     assert [r["measure_time"] for r in read_jobtable(d / "t.table")] == [4.5, 4.5]
-    assert "measure_time" not in confirm.job_rows(study, sets, str(d), PRESET, 1)[0]
+    assert "measure_time" not in confirm.job_rows(study, sets, str(d), resolve_preset(study, PRESET), 1)[0]
     plan = confirm._load_or_make_plan(str(d), PRESET, 1, new=False, measure_time=4.5)
     assert plan["measure_time_s"] == 4.5
     assert confirm._load_or_make_plan(str(d), PRESET, 1, new=False)["measure_time_s"] == 4.5
@@ -126,7 +129,7 @@ def test_refine_adds_the_next_set_from_the_measured_offset(tmp_path):
     saved = confirm._load_or_make_plan(str(d), PRESET, 2, new=False)
     assert [s["name"] for s in saved["sets"]] == ["confirm01", "confirm02"] and saved["measure_time_s"] == 5.0
     study = load_study(d)
-    rows = confirm.job_rows(study, pd.DataFrame(saved["sets"]), str(d), PRESET, 1, measure_time=5.0)
+    rows = confirm.job_rows(study, pd.DataFrame(saved["sets"]), str(d), resolve_preset(study, PRESET), 1, measure_time=5.0)
     assert [r["description"] for r in rows] == ["confirm01", "confirm02"] and int(rows[1]["run"]) == 902
     with pytest.raises(InputError, match="set 2 has no finished run"):
         confirm.refine_plan(str(d), PRESET, 2)

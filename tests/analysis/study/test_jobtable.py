@@ -6,9 +6,11 @@ from analysis.stats.design import design_from_study
 from analysis.errors import InputError
 from analysis.study.jobtable import jobtable_rows, read_jobtable, write_jobtable
 from analysis.study.definition import load_study
+from analysis.study.request import Preset, resolve_preset
 from analysis.paths import ROOT
 
 STUDY = load_study(ROOT / "studies/acerola_ccd")
+PAPER = resolve_preset(STUDY, "paper")
 HEADER = "description run shear_modulus restitution preset study !OMP_NUM_THREADS"
 
 
@@ -19,17 +21,17 @@ def make_table(tmp_path, **kw):
 
 
 def test_roundtrip(tmp_path):
-    path = make_table(tmp_path, preset="paper", threads=2, study_ref="studies/acerola_ccd")
+    path = make_table(tmp_path, preset=PAPER, threads=2, study_ref="studies/acerola_ccd")
     lines = path.read_text().splitlines()
     assert lines[0].split() == ["description", "run", "shear_modulus", "restitution", "static_friction",
-                                "rolling_friction", "interface_energy", "poisson_ratio", "preset", "study",
-                                "!OMP_NUM_THREADS"]
+                                "rolling_friction", "interface_energy", "poisson_ratio", "preset", "preset_digest",
+                                "study", "!OMP_NUM_THREADS"]
     rows = read_jobtable(path)
     assert len(rows) == 28 and rows[0]["description"] == "run01" and rows[27]["run"] == 28
     r1 = rows[0]
     assert (r1["shear_modulus"], r1["restitution"], r1["static_friction"], r1["rolling_friction"],
             r1["interface_energy"], r1["poisson_ratio"]) == (3e6, 0.2, 0.2, 0.05, 0.096, 0.25)
-    assert r1["preset"] == "paper" and r1["study"] == "studies/acerola_ccd" and r1["!OMP_NUM_THREADS"] == 2
+    assert r1["preset"] == "paper" and r1["preset_digest"] == PAPER.digest and r1["study"] == "studies/acerola_ccd" and r1["!OMP_NUM_THREADS"] == 2
     assert rows[16]["shear_modulus"] == pytest.approx(1.178e6, abs=500)  # run 17 at -alpha
 
 
@@ -72,8 +74,8 @@ def test_comments_and_blank_lines(tmp_path):
 def test_writer_refuses_bad_names():
     d = design_from_study(STUDY)
     with pytest.raises(InputError, match="preset"):
-        jobtable_rows(STUDY, d, preset="pa per")
+        jobtable_rows(STUDY, d, Preset.of("pa per", PAPER.settings))
     with pytest.raises(InputError, match="study path"):
-        jobtable_rows(STUDY, d, study_ref="x'); import os; ('")
+        jobtable_rows(STUDY, d, PAPER, study_ref="x'); import os; ('")
     with pytest.raises(InputError, match="threads"):
-        jobtable_rows(STUDY, d, threads=0)
+        jobtable_rows(STUDY, d, PAPER, threads=0)

@@ -1,0 +1,94 @@
+"""analysis.study.request: the resolved preset (settings, digest), preset.json and the refusal of another digest."""
+import dataclasses
+import hashlib
+import json
+
+import pytest
+
+from analysis.errors import InputError
+from analysis.paths import ROOT
+from analysis.study.definition import load_study
+from analysis.study.presets import preset_settings
+from analysis.study.request import (Preset, check_runs, digest_of, preset_file_path, read_preset_file,
+                                    resolve_preset, write_preset_file)
+
+STUDY = load_study(ROOT / "studies/acerola_ccd")
+
+
+def test_digest_is_sha256_of_the_canonical_json():
+    s = {"b": 1, "a": [0.5, None], "c": "x"}
+    want = hashlib.sha256(b'{"a":[0.5,null],"b":1,"c":"x"}').hexdigest()
+    assert digest_of(s) == want == digest_of(dict(reversed(list(s.items()))))
+    assert digest_of({**s, "b": 2}) != want
+    with pytest.raises(ValueError):
+        digest_of({"a": float("nan")})
+
+
+def test_a_resolved_preset_is_frozen_and_carries_the_digest_of_its_settings():
+    p = resolve_preset(STUDY, "paper")
+    assert p.name == "paper" and dict(p.settings) == preset_settings(STUDY, "paper")
+    assert p.digest == digest_of(preset_settings(STUDY, "paper")) and len(p.digest) == 64
+    with pytest.raises(TypeError):
+        p.settings["n_particles"] = 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.digest = "x"
+    copy = p.as_dict()
+    copy["n_particles"] = 1
+    assert p.settings["n_particles"] != 1 and Preset.of("paper", copy).digest != p.digest
+    assert resolve_preset(STUDY, "paper") == p                  # the same study resolves to the same preset
+    assert resolve_preset(STUDY, "paper_eq7").digest != p.digest
+
+
+def test_unknown_preset_is_one_line():
+    with pytest.raises(InputError, match="no preset 'nosuch'"):
+        resolve_preset(STUDY, "nosuch")
+
+
+def test_check_runs():
+    import pandas as pd
+    d = pd.DataFrame({"run": [1, 2, 3, 4]})
+    assert check_runs(d, None) == (1, 2, 3, 4) and check_runs(d, [4, 2]) == (2, 4)
+    with pytest.raises(InputError, match="unknown run id 9"):
+        check_runs(d, [1, 9])
+
+
+def test_preset_file_round_trip_and_what_it_refuses(tmp_path):
+    p = resolve_preset(STUDY, "paper")
+    path, before = write_preset_file(str(tmp_path), p)
+    assert path == preset_file_path(str(tmp_path), "paper") == str(tmp_path / "runs" / "paper" / "preset.json")
+    assert before is None and not list((tmp_path / "runs" / "paper").glob("*.tmp*"))
+    rec = json.loads((tmp_path / "runs" / "paper" / "preset.json").read_text())
+    assert rec["digest"] == p.digest and rec["settings"] == p.as_dict() and rec["preset"] == "paper"
+    assert read_preset_file(str(tmp_path), "paper", p.digest) == p
+    # a table of other settings: refused in one line naming both digests
+    other = resolve_preset(STUDY, "paper_eq7")
+    with pytest.raises(InputError) as e:
+        read_preset_file(str(tmp_path), "paper", other.digest)
+    msg = str(e.value)
+    assert "\n" not in msg and p.digest[:12] in msg and other.digest[:12] in msg
+    with pytest.raises(InputError, match=r"\(none\)"):
+        read_preset_file(str(tmp_path), "paper", "")
+    # settings edited by hand in the file no longer hash to its digest
+    rec["settings"]["n_particles"] = 10
+    (tmp_path / "runs" / "paper" / "preset.json").write_text(json.dumps(rec))
+    with pytest.raises(InputError, match="edited by hand"):
+        read_preset_file(str(tmp_path), "paper", p.digest)
+    # another preset's file, a missing file, a damaged one
+    with pytest.raises(InputError, match="holds preset 'paper'"):
+        (tmp_path / "runs" / "x").mkdir()
+        (tmp_path / "runs" / "x" / "preset.json").write_text(json.dumps(rec))
+        read_preset_file(str(tmp_path), "x", p.digest)
+    with pytest.raises(InputError, match="cannot read"):
+        read_preset_file(str(tmp_path), "paper_eq7", other.digest)
+    (tmp_path / "runs" / "x" / "preset.json").write_text("{")
+    with pytest.raises(InputError, match="not valid JSON"):
+        read_preset_file(str(tmp_path), "x", p.digest)
+
+
+def test_rewriting_with_other_settings_reports_the_old_digest(tmp_path):
+    p = resolve_preset(STUDY, "paper")
+    write_preset_file(str(tmp_path), p)
+    assert write_preset_file(str(tmp_path), p)[1] is None
+    changed = Preset.of("paper", {**p.as_dict(), "n_particles": 300})
+    assert write_preset_file(str(tmp_path), changed)[1] == p.digest
+    assert read_preset_file(str(tmp_path), "paper", changed.digest) == changed

@@ -43,6 +43,16 @@ RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") 
 JKR = TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]") + 'cohesion_model = "jkr"\n'
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
+QUEUED = TINY.replace("[presets.tinyrun]", "[presets.tinyqueued]")
+
+
+def _queue(study, preset: str) -> str:
+    """What a campaign does before its jobs start: resolve ``preset`` once, write runs/<preset>/preset.json;
+    the digest the job-table line carries."""
+    from analysis.runs.request import build_request, start_campaign
+    req = build_request(str(study), preset)
+    start_campaign(req)
+    return req.preset.digest
 
 
 @pytest.fixture(scope="module")
@@ -52,11 +62,11 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + DAMAGED + WINDOW)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + DAMAGED + WINDOW + QUEUED)
     table = base / "jobs.table"
     table.write_text(
-        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
-        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyrun' '{study}'\n")
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset preset_digest study\n"
+        f"run27 27 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyrun' '{_queue(study, 'tinyrun')}' '{study}'\n")
     env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
     proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "--threads=1",
                            "-x", os.path.join(ROOT, "yade_scripts", "drum.py")],
@@ -153,9 +163,10 @@ def test_a_finished_run_is_not_recomputed(tiny_run):
 
 def _centre_command(study, preset: str, columns: dict | None = None, **env_extra) -> tuple[list[str], dict]:
     """Command and environment of run 27 (centre point) of ``preset``, as yade-batch would start it;
-    ``columns``: more job-table columns (name -> cell)."""
+    ``columns``: more job-table columns (name -> cell; default preset_digest: the one :func:`_queue` writes)."""
     table = study.parent / f"{preset}.table"
-    extra = columns or {}
+    extra = {"preset_digest": f"'{_queue(study, preset)}'"} if "preset_digest" not in (columns or {}) else {}
+    extra.update(columns or {})
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study"
         + "".join(f" {k}" for k in extra) + "\n"
@@ -332,8 +343,8 @@ def test_a_checkpoint_of_other_settings_is_not_resumed(tiny_run):
                                                       "iter": 100}))
     table = study.parent / "run28.table"
     table.write_text(
-        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
-        f"run28 28 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyrun' '{study}'\n")
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset preset_digest study\n"
+        f"run28 28 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyrun' '{_queue(study, 'tinyrun')}' '{study}'\n")
     env = dict(os.environ, YADE_BATCH=f"{table}:2", PYTHONPATH=ROOT)
     proc = subprocess.run([sys.executable, os.path.join(ROOT, "yade_scripts", "yade_job.py"), "-x",
                            os.path.join(ROOT, "yade_scripts", "drum.py")],
@@ -429,3 +440,54 @@ def test_replay_to_paraview_files_read_back_with_vtk(tiny_run, tmp_path):
     assert np.abs(v.mean(axis=0) - f.vel[meas[k]].mean(axis=0)).max() < 0.05     # members move with their clumps
     fp = got["1:points"]
     assert np.hypot(fp[:, 0], fp[:, 2]).max() == pytest.approx(0.025, rel=1e-6)     # the drum's rim
+
+
+def test_a_study_edited_during_a_ccd_changes_no_queued_run(tiny_run):
+    """The campaign resolved the preset and wrote its job table and preset.json; study.toml is then edited (the
+    preset's n_particles and measuring window): the queued job runs with the settings the campaign resolved, not
+    the edited ones, and records their digest. The semantics chosen: run as queued (not refuse), because the queued
+    runs belong to the campaign that resolved them; the next campaign resolves the edit and sets these runs aside as
+    stale (analysis.runs.pipeline._stale_reason)."""
+    from analysis.runs.pipeline import _stale_reason
+    from analysis.runs.request import build_request
+    _, folder = tiny_run
+    study = folder.parents[2]
+    queued = build_request(str(study), "tinyqueued").preset
+    cmd, env = _centre_command(study, "tinyqueued")           # the queued job: table line + preset.json
+    toml = study / "study.toml"
+    before = toml.read_text()
+    head, tail = before.split("[presets.tinyqueued]", 1)
+    toml.write_text(head + "[presets.tinyqueued]" + tail.replace("n_particles = 20", "n_particles = 16", 1)
+                    .replace("measure_max_time = 0.14", "measure_max_time = 0.3", 1))
+    edited = build_request(str(study), "tinyqueued").preset
+    assert edited.settings["n_particles"] == 16 and edited.digest != queued.digest
+    proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    s = run_files.read_summary(str(study / "runs" / "tinyqueued" / "run27"))
+    assert s is not None and s["failure"] is None
+    assert s["preset_settings"] == queued.as_dict() and s["preset_digest"] == queued.digest
+    assert s["n_particles"] == 20
+    # the next campaign sees the edit: this finished run of the old settings is stale
+    req = build_request(str(study), "tinyqueued", [27])
+    assert "changed since the run" in _stale_reason(s, req, 27)
+
+
+def test_a_job_of_another_digest_is_refused_in_one_line(tiny_run):
+    """A job-table line whose preset_digest is not the one in runs/<preset>/preset.json (a table of other settings),
+    or a table without the column: the drum refuses the job in one line, exit 2, before anything is built."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    _queue(study, "tinyqueued")
+    bare = study.parent / "bare.table"
+    bare.write_text(
+        "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset study\n"
+        f"run28 28 6000000.0 0.5 0.5 0.125 0.06 0.25 'tinyqueued' '{study}'\n")
+    other = _centre_command(study, "tinyqueued", {"preset_digest": "'" + "0" * 64 + "'"})
+    cmd, env = other
+    for env_ in (env, dict(env, YADE_BATCH=f"{bare}:2")):
+        proc = subprocess.run(cmd, env=env_, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr[-1500:]
+        assert lines[0].startswith("drum: refused: ") and "preset.json" in lines[0] and "digest" in lines[0]
+        assert "0" * 12 in lines[0] or "(none)" in lines[0]
+    assert not list((study / "runs" / "tinyqueued").glob("run28*"))

@@ -212,6 +212,7 @@ def calibrate_csv(data: str, target: float | None = None, region: str | float = 
     fit, df = fit_csv(data, response, exclude, alpha, hierarchical)
     where = study_dir or os.path.dirname(os.path.abspath(data))
     study = load_study(where) if study_dir or os.path.isfile(os.path.join(where, "study.toml")) else None
+    region_bound(fit, region)      # a bad region is said first, whatever else is missing
     if target is None:             # the study's experiment, never a number of the code's
         if study is None:
             raise InputError("calibrate --data: give --target DEG (no study.toml beside the CSV to take it from)")

@@ -34,21 +34,27 @@ VERBS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every verb; ``only``: import and define the arguments of that verb alone (the others are
+    listed with their help line): each verb module imports its own stage, and importing them all (statsmodels,
+    matplotlib, scipy) costs seconds that a one-line command, or a test that runs hundreds of them, pays."""
     parser = argparse.ArgumentParser(prog="python3 -m analysis", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     for verb, (module_name, help_text) in VERBS.items():
-        module = importlib.import_module(module_name)
         p = sub.add_parser(verb, help=help_text, description=help_text)
-        module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        if only is None or verb == only:
+            module = importlib.import_module(module_name)
+            module.add_arguments(p)
+            p.set_defaults(_run=module.run)
     return parser
 
 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    verb = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(verb if verb in VERBS else "")
     args = parser.parse_args(argv)
     if not getattr(args, "verb", None):
         parser.print_help(sys.stderr)

@@ -40,7 +40,11 @@ OBJECT_ROLLING = TINY.replace("[presets.tinyrun]", "[presets.tinyobject]") + 'ro
 RESUME = OBJECT_ROLLING.replace("[presets.tinyobject]", "[presets.tinyresume]") + \
     "object_rolling_hold = 1\nobject_rolling_demand = 10\n"
 # the JKR cohesion engine (yade_scripts/jkr_cohesion.py) in place of YADE's DMT-like adhesion
-JKR = TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]") + 'cohesion_model = "jkr"\n'
+# (phases cut to the least that still measures: the engine costs about 4x a step)
+JKR = (TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]").replace("settle_min_time = 0.04", "settle_min_time = 0.02")
+       .replace("settle_max_time = 0.15", "settle_max_time = 0.05").replace("spinup_min_time = 0.1", "spinup_min_time = 0.04")
+       .replace("spinup_max_time = 0.2", "spinup_max_time = 0.06").replace("measure_min_time = 0.1", "measure_min_time = 0.06")
+       .replace("measure_max_time = 0.14", "measure_max_time = 0.06") + 'cohesion_model = "jkr"\n')
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 QUEUED = TINY.replace("[presets.tinyrun]", "[presets.tinyqueued]")

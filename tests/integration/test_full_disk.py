@@ -12,7 +12,7 @@ import pytest
 from conftest import env, make_study as make_tiny_study
 from analysis.paths import ROOT
 from analysis.study import run_files
-from tests.synthetic.fake_runs import T2, write_fake_run
+from tests.synthetic.fake_runs import T2, table2_study
 
 
 def _mount(path, size="1m", ro=False):
@@ -100,11 +100,7 @@ def test_a_full_report_disk_fails_in_one_line_and_damages_nothing(tmp_path, moun
     """The report folder fills while the report is written: one line, the report that was there before (and
     the results) left as they were, no temporary file left behind; once room is made, the same command writes it."""
     (tmp_path / "s").mkdir()
-    from tests.synthetic.fake_runs import make_study
-    study = make_study(tmp_path / "s")
-    for r in T2.itertuples():
-        st = "failed" if r.run == 21 else ("inconsistent" if r.inconsistent else "ok")
-        write_fake_run(study, r.run, float(r.phi), float(r.phi_sd), st)
+    study = table2_study(tmp_path / "s")            # Table 2 as fake runs: 21 failed, the * runs inconsistent
     rep = mounts(study / "report" / "smoke", size="256k")
     (rep / "report.md").write_text("the previous report\n")
     _fill(rep)
@@ -127,11 +123,7 @@ def test_a_full_results_disk_fails_in_one_line_and_damages_nothing(tmp_path, mou
     one line naming it, the results table that was there left as it was, no temporary file; once room is made,
     the same command writes the table of every run."""
     (tmp_path / "s").mkdir()
-    from tests.synthetic.fake_runs import make_study
-    study = make_study(tmp_path / "s", template=True)
-    for r in T2.itertuples():
-        st = "failed" if r.run == 21 else ("inconsistent" if r.inconsistent else "ok")
-        write_fake_run(study, r.run, float(r.phi), float(r.phi_sd), st)
+    study = table2_study(tmp_path / "s")            # Table 2 as fake runs: 21 failed, the * runs inconsistent
     res = mounts(study / "results" / "smoke", size="256k")
     (res / "results.csv").write_text("run,phi\n1,40.0\n")
     _fill(res)

@@ -24,7 +24,7 @@ help:
 	@echo "make ccd-dry                               print the sbatch scripts SCHEDULER=slurm would submit"
 	@echo "make ccd-status [SCHEDULER=slurm]          runs done / running / pending / failed"
 	@echo "make confirm [SETS=1] [REPLICATES=1] [MEASURE=s] simulate the set(s) calibrated on the preset's own surface"
-	@echo "make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16]  sequential calibration to confirmed sets (YADE runs)"
+	@echo "make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16] [SCHEDULER=slurm]  sequential calibration to confirmed sets"
 	@echo "make screen CANDIDATES='p1 p2@16,27' [POINTS=..] [NO_RUN=1]  candidate presets at the decisive points, ranked"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
@@ -96,14 +96,16 @@ confirm: setup
 # make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16]: the sequential, regime-aware calibration (issue 24):
 # reuses every finished run of the preset, proposes BATCH runs a round on the predicted target set where the bed
 # turns with margin (study.toml [calibration]), runs them (runs/<preset>/calibNN), refits, repeats until the
-# [calibration] standard holds for its n_sets sets or BUDGET new runs are spent; resumable (runs/<preset>/calibrate.json)
+# [calibration] standard holds for its n_sets sets or BUDGET new runs are spent; resumable (runs/<preset>/calibrate.json);
+# SCHEDULER=slurm [PARTITION=p] [ACCOUNT=a]: each round one job array (the loop waits for it, here or on a login node)
 BATCH ?= 2
 BUDGET ?= 16
 CAL_PRESET = $(if $(filter command line environment,$(origin PRESET)),$(PRESET),paper_eq7)
 .PHONY: calibrate
 calibrate: setup
 	$(PYTHON) -m analysis calibrate --study $(STUDY) --preset $(CAL_PRESET) --batch $(BATCH) --budget $(BUDGET) \
-	  --threads $(THREADS) --scheduler $(SCHEDULER)
+	  --threads $(THREADS) --scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) \
+	  $(if $(ACCOUNT),--account $(ACCOUNT))
 
 # make screen CANDIDATES="paper_eq7_wall05 paper_eq7_jkr@16,12,20,26,27" [JOBS=1] [POINTS=16,22] [NO_RUN=1]: the
 # loop's screen (issue 25): each candidate preset simulated at the decisive design runs ([screen] in study.toml

@@ -21,7 +21,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch", type=int, default=2, help="sequential: runs per round (default 2: one per core)")
     p.add_argument("--jobs", type=int, default=None, help="--preset: simultaneous YADE jobs (default: the batch)")
     p.add_argument("--threads", type=int, default=1, help="--preset: OpenMP threads per job")
-    p.add_argument("--scheduler", default="local", help="--preset: local (only local for now)")
+    p.add_argument("--scheduler", default="local",
+                   help="--preset: local (yade-batch here) or slurm (each round one job array, waited for)")
+    p.add_argument("--partition", default=None, help="--scheduler slurm: partition (default $SLURM_PARTITION)")
+    p.add_argument("--account", default=None, help="--scheduler slurm: account (default $SLURM_ACCOUNT)")
+    p.add_argument("--collect-only", action="store_true", help="--preset: run nothing, write the calibration's "
+                   "report as its ledger and runs stand (what a SLURM round's collect job runs)")
     p.add_argument("--poll", type=float, default=30.0, help="--preset: seconds between progress lines")
     p.add_argument("--target", type=float, default=None,
                    help="angle to reach [deg] (default: the study's [experiment] dynamic_angle_deg)")
@@ -42,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     return calibrate_command(data=args.data, preset=args.preset, oracle=args.oracle, study_dir=args.study,
                              out_dir=args.out, budget=args.budget, batch=args.batch, jobs=args.jobs,
                              threads=args.threads, scheduler=args.scheduler, poll_s=args.poll, seed=args.seed,
+                             partition=args.partition, account=args.account, collect_only=args.collect_only,
                              target=args.target, region=args.region, n_starts=args.starts,
                              check_runs=args.check_runs, response=args.response, exclude=args.exclude,
                              alpha=args.alpha, hierarchical=args.hierarchical, json_path=args.json)

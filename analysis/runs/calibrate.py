@@ -283,24 +283,12 @@ def _load_ledger(path: Path) -> dict | None:
         raise InputError(f"{path}: not a calibration ledger (not JSON); move it away to start anew") from None
 
 
-def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int = 2, jobs: int | None = None,
-                     threads: int = 1, poll_s: float = 30.0, out=None, launcher=LAUNCHER, check: bool = True) -> str:
-    """The loop on YADE runs of ``preset`` (see the module doc); returns the stop reason. ``check``: at the end,
-    the surrogate's leave-one-out check on every finished run (about a minute; the report shows it)."""
-    out = sys.stdout if out is None else out
-    for flag, v in (("--batch", batch), ("--threads", threads)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
-        raise InputError(f"--budget {budget!r}: must be an integer >= 0")
-    req = build_request(study_dir, preset)      # the settings of every round, whatever study.toml says later
-    study = req.study
-    n_particles = int(req.preset.settings["n_particles"])
-    space, std = space_of(study), standard_of(study)
-    runs_dir = study.directory / "runs" / preset
-    preflight(runs_dir, min(batch, budget), n_particles, also_writes=[study.directory / "report" / preset])
+def _resumed(study: Study, runs_dir: Path, space: Space, measure: float
+             ) -> tuple[list[Evaluation], list[SlotState], list[dict], list[Proposal]]:
+    """The state a calibration goes on from: every finished run of the preset as an evaluation (a failed
+    calibration run from its ledger outcome), the ledger's slots and rounds, and the last round's proposals not
+    measured yet (an interrupted round: the runs of it that did finish go into its outcome now)."""
     ledger_path = runs_dir / LEDGER
-    measure = float(study.calibration["measure_time"])
     ledger = _load_ledger(ledger_path)
     evals = finished_evaluations(study, runs_dir)
     slots, rounds = [], []
@@ -323,12 +311,65 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
     pending = []
     if rounds:
         done = {e.name: e for e in evals}
-        pending = [Proposal(**p) for p in rounds[-1]["proposals"] if p["name"] not in done]
         last = rounds[-1]
+        pending = [Proposal(**p) for p in last["proposals"] if p["name"] not in done]
         have = {o["name"] for o in last.get("outcome", [])}
-        # an interrupted round: the runs of it that did finish go into its outcome now, the others are resumed
         last["outcome"] = last.get("outcome", []) + [asdict(done[p["name"]]) for p in last["proposals"]
                                                      if p["name"] in done and p["name"] not in have]
+    return evals, slots, rounds, pending
+
+
+def _check_counts(batch: int, threads: int, budget: int) -> None:
+    for flag, v in (("--batch", batch), ("--threads", threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
+        raise InputError(f"--budget {budget!r}: must be an integer >= 0")
+
+
+def _slurm_round(req, rows: list[dict], folders: list[tuple[int, str]], threads: int, partition: str | None,
+                 account: str | None, poll_s: float, out, launcher) -> None:
+    """One round's runs as a SLURM array (one task a run) and a collect job that refreshes the report, waited
+    for; a round submitted by an earlier process that is still queued or running is waited for, not
+    submitted again."""
+    from analysis.runs.slurm.submit import submit, wait_for_live
+    runs_dir = str(req.runs_dir)
+
+    def unfinished() -> list[int]:
+        return [r for r, f in folders if not run_files.is_complete(f)]
+    wait_for_live(runs_dir, lambda: folder_states(folders), poll_s, out, "calibrate")
+    if not unfinished():
+        return
+    collect = f"calibrate --study {os.path.abspath(req.study_dir)} --preset {req.preset.name} --collect-only"
+    submit(req, rows, lambda verify: folder_states(folders, verify=verify), unfinished, threads, partition, account,
+           False, True, poll_s, out, name="calibrate", collect_args=collect, verb="calibrate", launcher=launcher)
+
+
+def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int = 2, jobs: int | None = None,
+                     threads: int = 1, poll_s: float = 30.0, out=None, launcher=LAUNCHER, check: bool = True,
+                     scheduler: str = "local", partition: str | None = None, account: str | None = None) -> str:
+    """The loop on YADE runs of ``preset`` (see the module doc); returns the stop reason. ``check``: at the end,
+    the surrogate's leave-one-out check on every finished run (about a minute; the report shows it).
+    ``scheduler``: "local" (yade-batch here, ``jobs`` at a time) or "slurm" (each round one job array, waited for;
+    ``partition``/``account`` as make ccd's)."""
+    out = sys.stdout if out is None else out
+    _check_counts(batch, threads, budget)
+    if scheduler not in ("local", "slurm"):
+        raise InputError(f"calibrate --scheduler {scheduler!r}: must be local or slurm")
+    if scheduler == "slurm":
+        from analysis.runs.slurm.commands import client
+        from analysis.runs.slurm.scripts import partition_and_account
+        partition, account = partition_and_account(partition, account)
+        client(["sbatch", "--version"], "sbatch")
+    req = build_request(study_dir, preset)      # the settings of every round, whatever study.toml says later
+    study = req.study
+    n_particles = int(req.preset.settings["n_particles"])
+    space, std = space_of(study), standard_of(study)
+    runs_dir = study.directory / "runs" / preset
+    preflight(runs_dir, min(batch, budget), n_particles, also_writes=[study.directory / "report" / preset])
+    ledger_path = runs_dir / LEDGER
+    measure = float(study.calibration["measure_time"])
+    evals, slots, rounds, pending = _resumed(study, runs_dir, space, measure)
 
     def save(cal: Calibrator) -> None:
         runs_dir.mkdir(parents=True, exist_ok=True)
@@ -345,11 +386,14 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
         todo = [r for r, (_, f) in zip(rows, folders) if not run_files.is_complete(f)]
         if todo:
             preflight(runs_dir, len(todo), n_particles, also_writes=[study.directory / "report" / preset])
-            with PipelineLock(str(runs_dir)):
-                stop_leftover_jobs(str(runs_dir), out, label="calibrate")
-                start_campaign(req, out, "calibrate")
-                run_batch(str(runs_dir), "calibrate.table", todo, lambda: folder_states(folders),
-                          jobs or len(todo), threads, poll_s, out, label="calibrate", launcher=launcher)
+            if scheduler == "slurm":
+                _slurm_round(req, rows, folders, threads, partition, account, poll_s, out, launcher)
+            else:
+                with PipelineLock(str(runs_dir)):
+                    stop_leftover_jobs(str(runs_dir), out, label="calibrate")
+                    start_campaign(req, out, "calibrate")
+                    run_batch(str(runs_dir), "calibrate.table", todo, lambda: folder_states(folders),
+                              jobs or len(todo), threads, poll_s, out, label="calibrate", launcher=launcher)
         got = []
         for p in proposals:
             e = evaluation_of_folder(study, runs_dir / p.name)
@@ -361,7 +405,8 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
                      seed=study.seed, evals=evals, slots=slots, rounds=rounds,
                      log=lambda s: print(s, file=out, flush=True), on_change=save)
     print(f"[calibrate] preset {preset}: {len(evals)} finished run(s) reused, {cal.new_count()} of them the "
-          f"calibration's; budget {budget} new run(s), batch {batch}, measuring {measure:g} s a run", file=out, flush=True)
+          f"calibration's; budget {budget} new run(s), batch {batch}, measuring {measure:g} s a run"
+          + (", each round a SLURM array" if scheduler == "slurm" else ""), file=out, flush=True)
     if pending:
         print(f"[calibrate] resuming round {rounds[-1]['round']}: {', '.join(p.name for p in pending)}",
               file=out, flush=True)
@@ -376,6 +421,33 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
     return stop
 
 
+def collect_calibration(study_dir: str, preset: str, out=None) -> int:
+    """``calibrate --preset P --collect-only`` (what a SLURM round's collect job runs): the report of the
+    calibration as its ledger and run folders stand, with a line per run of the last round; proposes and runs
+    nothing and leaves the ledger to the loop. 0 when every run of that round finished, else 1."""
+    out = sys.stdout if out is None else out
+    req = build_request(study_dir, preset)
+    study = req.study
+    space, std = space_of(study), standard_of(study)
+    runs_dir = study.directory / "runs" / preset
+    evals, slots, rounds, pending = _resumed(study, runs_dir, space, float(study.calibration["measure_time"]))
+    if not rounds:
+        raise InputError(f"{runs_dir / LEDGER}: no calibration round to collect (run make calibrate first)")
+    cal = Calibrator(space, std, int(study.calibration["n_sets"]), lambda p, r: [], lambda k: f"{PREFIX}{k:02d}",
+                     seed=study.seed, evals=evals, slots=slots, rounds=rounds, log=lambda s: None)
+    last = rounds[-1]
+    failed = [o["name"] for o in last["outcome"] if not math.isfinite(_finite(o.get("angle")))]
+    for o in last["outcome"]:
+        state = "FAILED" if o["name"] in failed else f"{o['angle']:.2f} +- {o['se']:.2f} deg, wall {o['wall']:.2f}"
+        print(f"[calibrate] round {last['round']}: {o['name']} {state}", file=out, flush=True)
+    for p in pending:
+        print(f"[calibrate] round {last['round']}: {p.name} not finished (see {runs_dir / 'logs' / p.name}.log)",
+              file=out, flush=True)
+    write_outputs(study, cal, "running", study.directory / "report" / preset, runs_dir, None)
+    print(f"[calibrate] report: {study.directory / 'report' / preset / 'calibration.md'}", file=out, flush=True)
+    return 1 if pending or failed else 0
+
+
 def _repo_root(study: Study) -> Path:
     """The repository holding the study (run folders in calibration.json are relative to it)."""
     p = study.directory.resolve()
@@ -388,11 +460,13 @@ def _repo_root(study: Study) -> Path:
 def calibrate_command(data: str | None = None, preset: str | None = None, oracle: str | None = None,
                       study_dir: str | None = None, out_dir: str | None = None, budget: int | None = None,
                       batch: int = 2, jobs: int | None = None, threads: int = 1, scheduler: str = "local",
-                      poll_s: float = 30.0, seed: int = 0, **surface) -> int:
+                      poll_s: float = 30.0, seed: int = 0, partition: str | None = None, account: str | None = None,
+                      collect_only: bool = False, **surface) -> int:
     """``python3 -m analysis calibrate``, one of three modes: ``oracle`` (the sequential loop on an analytic
     function, needs ``study_dir`` and ``out_dir``), ``preset`` (the loop on YADE runs, ``make calibrate``) or
     ``data`` (invert the surface fitted to a CSV: analysis.stats.calibration.calibrate_csv, with the keyword
-    arguments ``surface``). 0 when confirmed (``data``: always), else 1."""
+    arguments ``surface``). 0 when confirmed (``data``: always), else 1. ``collect_only`` (``preset``): the
+    report only (:func:`collect_calibration`)."""
     from analysis.stats.calibration import calibrate_csv
     modes = [m for m, v in (("data", data), ("preset", preset), ("oracle", oracle)) if v]
     if len(modes) != 1:
@@ -406,11 +480,11 @@ def calibrate_command(data: str | None = None, preset: str | None = None, oracle
     if preset:
         if not study_dir:
             raise InputError("calibrate --preset: needs --study DIR")
-        if scheduler != "local":
-            raise InputError(f"calibrate --scheduler {scheduler!r}: the sequential calibration runs locally "
-                             "only (SLURM arrays: not yet)")
+        if collect_only:
+            return collect_calibration(study_dir, preset)
         stop = calibrate_preset(study_dir, preset, budget=16 if budget is None else budget, batch=batch, jobs=jobs,
-                                threads=threads, poll_s=poll_s)
+                                threads=threads, poll_s=poll_s, scheduler=scheduler, partition=partition,
+                                account=account)
         return 0 if stop == "confirmed" else 1
     print(calibrate_csv(data, seed=seed, study_dir=study_dir, **surface))
     return 0

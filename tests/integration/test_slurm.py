@@ -21,8 +21,12 @@ from pathlib import Path
 
 import pytest
 
+from analysis.runs import calibrate
+from analysis.study.definition import load_study
 from conftest import PY, ROOT, env, make_study, tree_hash, wait_for
 from slurm_cluster import SlurmCluster, SlurmUnavailable
+from tests.synthetic import calibration_oracles as oracles
+from tests.synthetic.fake_calibration import fake_launcher, PRESET as CAL_PRESET, study_with_ccd
 
 pytestmark = pytest.mark.skipif(not os.path.exists("/usr/bin/yade-batch"), reason="YADE not installed")
 
@@ -299,3 +303,56 @@ def test_confirm_through_slurm_runs_the_set_as_locally_and_reports_it(slurm, tmp
     assert loc.returncode == 0, (loc.stdout + loc.stderr)[-3000:]
     b = json.loads((l_study / "runs" / "tiny" / "confirm01" / "summary.json").read_text())
     assert a["seed"] == b["seed"] and a["angle"] == b["angle"] and a["steps"] == b["steps"]
+
+
+def _calibrate_in_child(study: str, launcher: str, env_vars: dict) -> None:
+    """A make calibrate SCHEDULER=slurm process (forked), for the test below to stop mid-round."""
+    os.environ.clear()
+    os.environ.update(env_vars)
+    calibrate.calibrate_preset(study, CAL_PRESET, budget=2, batch=2, poll_s=0.2, launcher=launcher, check=False,
+                               scheduler="slurm", out=open(os.devnull, "w"))
+
+
+def test_calibrate_through_slurm_runs_each_round_as_one_array_and_a_resumed_loop_waits_for_it(slurm, tmp_path,
+                                                                                              monkeypatch, capsys):
+    """make calibrate SCHEDULER=slurm with a stand-in drum job (the analytic oracle, tests/synthetic/fake_calibration):
+    a loop stopped while its first round's array runs leaves that array queued; the loop started again waits for
+    it instead of submitting the round twice, then submits round 2 as its own array; each round's collect job
+    writes the calibration report and exits 0."""
+    import multiprocessing
+    study = study_with_ccd(tmp_path)
+    runs = study / "runs" / CAL_PRESET
+    fake = fake_launcher(tmp_path)
+    for k, v in _env(slurm, FAKE_SLEEP="2").items():
+        monkeypatch.setenv(k, v)
+    for k in [k for k in os.environ if k.startswith(("SBATCH_", "SLURM_")) and k != "SLURM_CONF"]:
+        monkeypatch.delenv(k)
+    child = multiprocessing.get_context("fork").Process(target=_calibrate_in_child,
+                                                         args=(str(study), str(fake), dict(os.environ)))
+    child.start()
+    subs_file = runs / "slurm" / "submissions.jsonl"
+    assert wait_for(subs_file.exists, 60, step=0.1), slurm.jobs()
+    child.terminate()                              # the loop's process stops; its array goes on in SLURM
+    child.join(10)
+    assert _live(slurm) and not (runs / "calib01").exists()
+    stop = calibrate.calibrate_preset(str(study), CAL_PRESET, budget=4, batch=2, poll_s=0.2, launcher=fake,
+                                      check=False, scheduler="slurm")
+    out = capsys.readouterr().out
+    assert stop == "budget", out
+    assert "resuming round 1: calib01, calib02" in out and "still queued or running: waiting for them" in out, out
+    subs = [json.loads(ln) for ln in subs_file.read_text().splitlines()]
+    assert [sorted(s["lines"]) for s in subs] == [["701", "702"], ["703", "704"]]      # each round once
+    for s in subs:
+        tasks = sorted(p.name for p in (runs / "logs").glob(f"slurm-{s['array_job']}_*.out"))
+        assert tasks == [f"slurm-{s['array_job']}_{line}.out" for line in (2, 3)], tasks
+        assert (runs / "logs" / f"collect-{s['collect_job']}.rc").read_text().strip() == "0"
+    ledger = json.loads((runs / "calibrate.json").read_text())
+    outcome = [o for r in ledger["rounds"] for o in r["outcome"]]
+    assert [o["name"] for o in outcome] == ["calib01", "calib02", "calib03", "calib04"]
+    for o in outcome:                                 # the oracle's answer at the proposed point came back
+        params = calibrate.physical(load_study(study), o["x"])
+        assert o["angle"] == pytest.approx(oracles.drum(params, 700 + int(o["name"][5:]))["angle_deg"])
+    log = (runs / "logs" / f"collect-{subs[-1]['collect_job']}.log").read_text()
+    assert "round 2: calib03" in log and "round 2: calib04" in log, log
+    assert "calib04" in (study / "report" / CAL_PRESET / "calibration.md").read_text()
+    assert slurm.jobs() == []

@@ -64,13 +64,15 @@ def ccd_collect_args(study_dir: str, preset: str, runs_opt: list[int] | None, th
 
 def build_scripts(req: Request, rows: list[dict], pending: list[int], threads: int,
                   runs_opt: list[int] | None, partition: str | None, account: str | None,
-                  name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> dict:
+                  name: str = "jobs", collect_args: str | None = None, verb: str = "ccd",
+                  launcher: str | os.PathLike = LAUNCHER) -> dict:
     """The array and collect scripts (text) and what they need: {'array', 'collect', 'lines', 'table', ...}.
 
     ``rows``: job-table rows (any run ids; a task's log is ``logs/<description>.log``); ``pending``: the run
     ids to submit. ``name``: "jobs" for the CCD (slurm/jobs.table, array.sbatch, collect.sbatch), else the
     files are slurm/<name>.table, <name>-array.sbatch, <name>-collect.sbatch. ``collect_args``: the collect
-    job's ``python3 -m analysis`` arguments (default: the CCD's collect, :func:`ccd_collect_args`)."""
+    job's ``python3 -m analysis`` arguments (default: the CCD's collect, :func:`ccd_collect_args`); ``launcher``:
+    what each task runs (the safe launcher; a test gives a stand-in job)."""
     study, study_dir, preset = req.study, req.study_dir, req.preset.name
     runs_dir = os.path.abspath(os.path.join(study_dir, "runs", preset))
     slurm_dir = os.path.join(runs_dir, "slurm")
@@ -87,7 +89,7 @@ def build_scripts(req: Request, rows: list[dict], pending: list[int], threads: i
     cases = "\n".join(f"  {line_of[int(r['run'])]}) RUN={r['description']} ;;" for r in rows)
     array = render("slurm_array.sbatch", **common, array=array_spec([line_of[r] for r in pending]) or "none",
                    mem=res.mem, time_limit=res.time_limit, time_why=res.time_why, mem_why=res.mem_why,
-                   cases=cases, launcher=str(LAUNCHER), drum=str(DRUM))
+                   cases=cases, launcher=str(launcher), drum=str(DRUM))
     collect_script = os.path.join(slurm_dir, f"{stem}collect.sbatch")
     collect = render("slurm_collect.sbatch", **common,
                      collect_args=collect_args or ccd_collect_args(study_dir, preset, runs_opt, threads),

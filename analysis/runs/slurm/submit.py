@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 from analysis.errors import InputError
+from analysis.paths import LAUNCHER
 from analysis.runs import pipeline
 from analysis.runs.batch_runner import PipelineLock, RunState
 from analysis.runs.slurm import ledger
@@ -61,19 +62,21 @@ def run_slurm(study_dir: str, preset: str, threads: int = 1, runs: list[int] | N
 def submit(req: Request, rows: list[dict], track: Callable[[bool], list[RunState]],
            to_compute: Callable[[], list[int]], threads: int, partition: str | None, account: str | None,
            dry_run: bool, wait: bool, poll_s: float, out, runs_opt: list[int] | None = None,
-           name: str = "jobs", collect_args: str | None = None, verb: str = "ccd") -> int:
+           name: str = "jobs", collect_args: str | None = None, verb: str = "ccd",
+           launcher: str | os.PathLike = LAUNCHER) -> int:
     """Submit the job-table ``rows`` whose run ids ``to_compute()`` returns as one array, then the collect job
     (or print the scripts: ``dry_run``), under the preset's lock, refusing while a job of this preset is still
     queued. ``track(verify)``: the states of every run reported on. The runner of ``make ccd``, ``make confirm``
     and ``make transfer`` with SCHEDULER=slurm; ``req``: the campaign's request, whose preset.json is written with
-    the job table. 0 once submitted (``wait``: the collect job's exit status)."""
+    the job table. 0 once submitted (``wait``: the collect job's exit status). ``launcher``: what each array task
+    runs (default the safe launcher)."""
     study, study_dir, preset = req.study, req.study_dir, req.preset.name
     runs_dir = req.runs_dir
     label = verb
     if dry_run:
         pending = [s.run for s in track(True) if s.status != "done"]
         sc = build_scripts(req, rows, pending, threads, runs_opt, partition, account,
-                           name, collect_args, verb)
+                           name, collect_args, verb, launcher)
         _print_plan(sc, study, preset, len(rows), pending, out, dry=True, label=label)
         return 0
     client(["sbatch", "--version"], "sbatch")
@@ -86,7 +89,7 @@ def submit(req: Request, rows: list[dict], track: Callable[[bool], list[RunState
                              f"or running; wait for them (make ccd-status SCHEDULER=slurm) or scancel them first")
         pending = to_compute()
         sc = build_scripts(req, rows, pending, threads, runs_opt, partition, account,
-                           name, collect_args, verb)
+                           name, collect_args, verb, launcher)
         os.makedirs(sc["slurm_dir"], exist_ok=True)
         os.makedirs(sc["logs"], exist_ok=True)
         start_campaign(req, out, label)           # the settings the array's tasks read
@@ -140,6 +143,26 @@ def _print_plan(sc: dict, study, preset: str, n_runs: int, pending: list[int], o
     for key in ("array", "collect"):
         print(f"\n# ---- {sc[key + '_script']}\n{sc[key]}", file=out, end="")
     out.flush()
+
+
+def wait_for_live(runs_dir: str, track: Callable[[], list[RunState]], poll_s: float, out, label: str) -> bool:
+    """If a submission of this preset (its ledger) is still queued or running, say so and block until it has
+    ended (through its collect job when it has one); False when nothing was live. A loop that resumes after its
+    own process stopped (``make calibrate SCHEDULER=slurm`` again) waits for its round instead of submitting it
+    twice."""
+    subs = ledger.submissions(runs_dir)
+    live = queued(ledger.job_ids(subs))
+    if not live:
+        return False
+    last = subs[-1]
+    jobs = ", ".join(sorted({j for j, _ in live}))
+    print(f"[{label}] SLURM job(s) {jobs} of this preset (submitted {last.get('time', '?')}) are still queued or "
+          f"running: waiting for them", file=out, flush=True)
+    if last.get("collect_job"):
+        wait_collect(track, runs_dir, last["collect_job"], os.path.join(runs_dir, "logs"), poll_s, out, label)
+    while queued(ledger.job_ids(subs)):
+        time.sleep(min(2.0, poll_s))
+    return True
 
 
 def wait_collect(track: Callable[[], list[RunState]], runs_dir: str, collect_job: str, logs: str, poll_s: float,

@@ -26,6 +26,7 @@ help:
 	@echo "make confirm [SETS=1] [REPLICATES=1] [MEASURE=s] simulate the set(s) calibrated on the preset's own surface"
 	@echo "make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16] [SCHEDULER=slurm]  sequential calibration to confirmed sets"
 	@echo "make screen CANDIDATES='p1 p2@16,27' [POINTS=..] [NO_RUN=1]  candidate presets at the decisive points, ranked"
+	@echo "make speeds [NO_RUN=1]                     the confirmed sets at the other drum speeds ([speeds]): which tells them apart"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
 	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
@@ -117,6 +118,12 @@ screen: setup
 	@test -n "$(CANDIDATES)" || { echo "make screen: give CANDIDATES='preset1 preset2@runs'" >&2; exit 2; }
 	$(PYTHON) -m analysis loop screen --study $(STUDY) $(foreach c,$(CANDIDATES),--candidate $(c)) \
 	  --jobs $(SCREEN_JOBS) --threads $(THREADS) $(if $(POINTS),--points $(POINTS)) $(if $(NO_RUN),--no-run)
+
+# make speeds [STUDY=...] [JOBS=2] [NO_RUN=1]: the calibration's confirmed sets ([speeds] base) run at the study's
+# other drum speeds ([speeds] presets), then report/<base>/speeds.{md,png}: the speed at which the sets differ most
+.PHONY: speeds
+speeds: setup
+	$(PYTHON) -m analysis speeds --study $(STUDY) --jobs $(JOBS) --threads $(THREADS) $(if $(NO_RUN),--no-run)
 
 # make transfer [PRESET=...] [SETS=1]: simulate the set(s) calibrated on the paper's own Table 2 (EDEM's
 # calibration carried into YADE; needs no YADE CCD), into runs/<preset>/transferKK

@@ -24,6 +24,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "paper": ("analysis.cli.paper", "compare the paper's Eq. 13 with a refit of its Table 2; write report/paper/"),
     "clump": ("analysis.cli.clump", "build the 12-sphere clump template (JSON + PNG) of a study"),
     "confirm": ("analysis.cli.confirm", "simulate the calibrated parameter sets again (runs/<preset>/confirmKK), then report"),
+    "speeds": ("analysis.cli.speeds", "the calibration's confirmed sets at the study's other drum speeds: which speed tells them apart"),
     "loop": ("analysis.cli.loop", "YADE's residual against EDEM and the experiment, before/after a model change (two presets)"),
     "ccd": ("analysis.cli.ccd", "run a study's design through yade-batch (resumable), then collect and report"),
     "angle": ("analysis.cli.angle", "dynamic angle of repose (free-surface line fit) from a CSV of spheres x,y,z,r"),

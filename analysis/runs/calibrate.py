@@ -30,6 +30,7 @@ import numpy as np
 from analysis.errors import InputError
 from analysis.paths import LAUNCHER
 from analysis.runs.request import build_request, start_campaign
+from analysis.results.evaluations import evaluation_of_folder, finished_evaluations, finite, physical
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.stats.design import design_from_study
 from analysis.stats.sequential import Calibrator, Evaluation, point_stats, Proposal, SlotState, Space, Standard
@@ -59,23 +60,6 @@ def standard_of(study: Study) -> Standard:
                     wall_min=cal["wall_min"], p_min=cal["p_min"], max_replicates=cal["max_replicates"])
 
 
-def physical(study: Study, x) -> dict[str, float]:
-    """Factor name -> physical value of the coded point ``x`` (in the study's factor order)."""
-    return {f.name: float(f.to_physical(float(v))) for f, v in zip(study.factors, x)}
-
-
-def coded(study: Study, params: dict) -> list[float]:
-    return [float(f.to_coded(float(params[f.name]))) for f in study.factors]
-
-
-def _finite(v) -> float:
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        return math.nan
-    return v if math.isfinite(v) else math.nan
-
-
 # ---- oracle mode -------------------------------------------------------------------------------------------
 def load_oracle(spec: str) -> Callable:
     """``MODULE:FUNCTION`` -> the function; one-line InputError otherwise."""
@@ -95,7 +79,7 @@ def oracle_evaluation(study: Study, oracle: Callable, name: str, x, seed: int) -
     """One oracle call; an exception or a malformed answer is a failed evaluation (NaN, the reason in flags)."""
     try:
         r = oracle(physical(study, x), seed)
-        angle, se, wall = (_finite(r.get(k)) for k in ("angle_deg", "se_deg", "wall_ratio"))
+        angle, se, wall = (finite(r.get(k)) for k in ("angle_deg", "se_deg", "wall_ratio"))
         flags = [str(f) for f in (r.get("flags") or [])]
     except Exception as exc:                  # the loop must survive any failing run
         angle = se = wall = math.nan
@@ -236,36 +220,6 @@ def write_outputs(study: Study, cal: Calibrator, stop: str, rep: Path, runs_dir:
 
 
 # ---- YADE mode ----------------------------------------------------------------------------------------------
-def evaluation_of_folder(study: Study, folder: Path) -> Evaluation | None:
-    """The run folder as an evaluation (None when it has no valid summary or no parameters)."""
-    s = run_files.read_summary(str(folder))
-    if s is None:
-        return None
-    try:
-        x = coded(study, s.get("params") or {})
-    except (KeyError, TypeError, ValueError):
-        return None
-    ang = s.get("angle") or {}
-    failed = s.get("status") == "failed"
-    flags = [str(f) for f in (s.get("flags") or [])] + ([f"failed: {s.get('failure')}"] if failed else [])
-    nan = math.nan
-    return Evaluation(folder.name, x, nan if failed else _finite(ang.get("mean_deg")),
-                      nan if failed else _finite(ang.get("se_deg")),
-                      nan if failed else _finite(s.get("wall_rotation_ratio")), flags)
-
-
-def finished_evaluations(study: Study, runs_dir: Path) -> list[Evaluation]:
-    """Every run folder of the preset with a valid summary (CCD, confirmations, transfers, calibration runs)."""
-    out = []
-    for name in sorted(os.listdir(runs_dir)) if runs_dir.is_dir() else []:
-        p = runs_dir / name
-        if p.is_dir() and not name.endswith(".partial") and name != "logs":
-            e = evaluation_of_folder(study, p)
-            if e is not None:
-                out.append(e)
-    return out
-
-
 def calib_row(study: Study, name: str, run: int, x, study_dir: str, preset: Preset, threads: int,
               measure_time: float) -> dict[str, str]:
     """The job-table row of one calibration run of the resolved ``preset`` (physical values, out folder, its
@@ -436,7 +390,7 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     cal = Calibrator(space, std, int(study.calibration["n_sets"]), lambda p, r: [], lambda k: f"{PREFIX}{k:02d}",
                      seed=study.seed, evals=evals, slots=slots, rounds=rounds, log=lambda s: None)
     last = rounds[-1]
-    failed = [o["name"] for o in last["outcome"] if not math.isfinite(_finite(o.get("angle")))]
+    failed = [o["name"] for o in last["outcome"] if not math.isfinite(finite(o.get("angle")))]
     for o in last["outcome"]:
         state = "FAILED" if o["name"] in failed else f"{o['angle']:.2f} +- {o['se']:.2f} deg, wall {o['wall']:.2f}"
         print(f"[calibrate] round {last['round']}: {o['name']} {state}", file=out, flush=True)

@@ -19,7 +19,7 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen", "fixed")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen", "speeds", "fixed")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -122,6 +122,8 @@ class Study:
     clump: dict[str, Any] = field(default_factory=dict)
     # [screen]: the loop's screening of candidate model variants at decisive design points (SCREEN_DEFAULTS)
     screen: dict[str, Any] = field(default_factory=dict)
+    # [speeds]: the calibration's confirmed family run at other drum speeds (SPEEDS_DEFAULTS; make speeds)
+    speeds: dict[str, Any] = field(default_factory=dict)
     # [fixed]: contact parameters held constant (parameter name -> SI value), those that are not factors
     fixed: dict[str, float] = field(default_factory=dict)
     # True when study.toml has a [paper] section: the report then sets the study's runs beside the paper's
@@ -389,6 +391,39 @@ def _screen_section(src: str, table: Any, factor_keys: list[str], presets: dict)
     return out
 
 
+# [speeds] key -> default (None: required when the section is used); make speeds, issue 24 item 4
+SPEEDS_DEFAULTS: dict[str, Any] = {
+    "base": None,             # the preset whose calibration's confirmed sets are run (report/<base>/calibration.json)
+    "presets": None,          # presets that differ from it in their drum speed (speed_rpm), one or more
+    "replicates": 1,          # runs of each set at each speed (own seeds)
+}
+
+
+def _speeds_section(src: str, table: Any, presets: dict, drum_rpm: float) -> dict[str, Any]:
+    """[speeds]: validated, with defaults filled in; {} when the study has no such section. Each preset must set
+    a speed_rpm other than the base's (a speed study that runs the base's speed again would measure nothing new)."""
+    if table is None:
+        return {}
+    where = _section(f"{src}: [speeds]", table, SPEEDS_DEFAULTS)
+    out = {k: table.get(k, v) for k, v in SPEEDS_DEFAULTS.items()}
+    names = ", ".join(sorted(presets)) or "none"
+    if not isinstance(out["base"], str) or out["base"] not in presets:
+        raise InputError(f"{where} base = {out['base']!r} must name a preset of the study ({names})")
+    ps = out["presets"]
+    if not isinstance(ps, list) or not 1 <= len(ps) <= 3 or any(not isinstance(p, str) or p not in presets for p in ps) \
+            or len(set(ps)) != len(ps):
+        raise InputError(f"{where} presets = {ps!r} must be a list of 1 to 3 distinct presets of the study ({names})")
+    base_rpm = float(presets[out["base"]].get("speed_rpm", drum_rpm))
+    for p in ps:
+        rpm = presets[p].get("speed_rpm")
+        if rpm is None or isinstance(rpm, bool) or not isinstance(rpm, (int, float)) or float(rpm) == base_rpm:
+            raise InputError(f"{where} preset {p!r} must set a speed_rpm other than the base's {base_rpm:g} rpm")
+    v = out["replicates"]
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 6:
+        raise InputError(f"{where} replicates = {v!r} must be an integer in 1..6")
+    return out
+
+
 def load_study(path: str | Path) -> Study:
     """Read ``DIR/study.toml`` (or the toml file itself) and validate it; raises InputError."""
     p = Path(path)
@@ -476,9 +511,10 @@ def load_study(path: str | Path) -> Study:
     calibration = _calibration_section(src, data.get("calibration"), [f.key for f in factors])
     clump = _clump_section(src, data.get("clump"))
     screen = _screen_section(src, data.get("screen"), [f.key for f in factors], presets)
+    speeds = _speeds_section(src, data.get("speeds"), presets, float(drum["speed_rpm"]))
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration, clump=clump, screen=screen, fixed=fixed,
+                 calibration=calibration, clump=clump, screen=screen, speeds=speeds, fixed=fixed,
                  has_paper="paper" in data)

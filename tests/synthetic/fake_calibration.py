@@ -4,6 +4,7 @@ fails that run (exit 3), FAKE_SLEEP=<s> makes each run last that long (a round t
 paper_eq7 CCD of a study copy given as fake finished runs of the same oracle."""
 from __future__ import annotations
 
+import json
 import textwrap
 from pathlib import Path
 
@@ -65,3 +66,22 @@ def study_with_ccd(folder: Path) -> Path:
         out.mkdir(parents=True)
         run_files.write_summary(str(out), s)
     return d
+
+
+# three sets along the 52.6-deg set, high mu_r / low mu_s to low mu_r / high mu_s (as make calibrate's slots)
+FAMILY = [{"static_friction": 0.44, "rolling_friction": 0.085}, {"static_friction": 0.67, "rolling_friction": 0.054},
+          {"static_friction": 0.95, "rolling_friction": 0.053}]
+CENTRE = {"shear_modulus": 6e6, "restitution": 0.5, "interface_energy": 0.06}
+
+
+def write_family(study_dir: Path, n_confirmed: int = 3, preset: str = PRESET) -> list[dict]:
+    """report/<preset>/calibration.json with the first ``n_confirmed`` FAMILY sets confirmed (means 52.5, 52.6,
+    52.7 +- 0.35 deg, wall 0.95, 3 runs each), as make calibrate writes it; the confirmed records."""
+    conf = [{"slot": k + 1, "params": {**CENTRE, **p}, "mean_deg": 52.5 + 0.1 * k, "se_deg": 0.35,
+             "wall_ratio": 0.95, "calls": 3, "runs": [f"studies/x/runs/{preset}/calib0{k + 1}"]}
+            for k, p in enumerate(FAMILY[:n_confirmed])]
+    rep = Path(study_dir) / "report" / preset
+    rep.mkdir(parents=True, exist_ok=True)
+    (rep / "calibration.json").write_text(json.dumps({"stopped": "confirmed" if conf else "budget",
+                                                      "confirmed": conf}))
+    return conf

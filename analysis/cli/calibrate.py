@@ -16,6 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--oracle", metavar="MODULE:FUNCTION", help="sequential calibration on an oracle "
                    "f(params, seed) -> {angle_deg, se_deg, wall_ratio, flags} (needs --study, --out)")
     p.add_argument("--out", help="--oracle: folder for calibration.json")
+    p.add_argument("--sets", type=int, default=None, help="--oracle: sets to confirm (default the study's "
+                   "[calibration] n_sets; 1 = a one-target calibration)")
     p.add_argument("--budget", type=int, default=None, help="sequential: most new runs/calls after the initial "
                    "data (default 16 with --preset, 40 with --oracle)")
     p.add_argument("--batch", type=int, default=2, help="sequential: runs per round (default 2: one per core)")
@@ -48,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
                              out_dir=args.out, budget=args.budget, batch=args.batch, jobs=args.jobs,
                              threads=args.threads, scheduler=args.scheduler, poll_s=args.poll, seed=args.seed,
                              partition=args.partition, account=args.account, collect_only=args.collect_only,
+                             n_sets=args.sets,
                              target=args.target, region=args.region, n_starts=args.starts,
                              check_runs=args.check_runs, response=args.response, exclude=args.exclude,
                              alpha=args.alpha, hierarchical=args.hierarchical, json_path=args.json)

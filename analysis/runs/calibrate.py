@@ -90,8 +90,10 @@ def oracle_evaluation(study: Study, oracle: Callable, name: str, x, seed: int) -
 
 
 def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget: int = 40, batch: int = 2,
-                          seed: int = 0, out=None) -> dict:
-    """The loop on an oracle; writes and returns ``calibration.json``'s content (see the module doc)."""
+                          seed: int = 0, out=None, n_sets: int | None = None) -> dict:
+    """The loop on an oracle; writes and returns ``calibration.json``'s content (see the module doc). ``n_sets``:
+    the sets to confirm (default the study's [calibration] n_sets; 1 = a one-target calibration, for a side by
+    side with a tool that calibrates one set)."""
     out = sys.stdout if out is None else out
     study = load_study(study_dir)
     space, std = space_of(study), standard_of(study)
@@ -109,7 +111,11 @@ def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget
     def evaluate(proposals, round_no):
         return [call(p.name, p.x) for p in proposals]
 
-    cal = Calibrator(space, std, int(study.calibration["n_sets"]), evaluate, lambda k: f"{PREFIX}{k:02d}", seed=seed,
+    if n_sets is None:
+        n_sets = int(study.calibration["n_sets"])
+    if isinstance(n_sets, bool) or not isinstance(n_sets, int) or not 1 <= n_sets <= 9:
+        raise InputError(f"--sets {n_sets!r}: must be an integer in 1..9")
+    cal = Calibrator(space, std, n_sets, evaluate, lambda k: f"{PREFIX}{k:02d}", seed=seed,
                      evals=initial, log=lambda s: print(s, file=out, flush=True))
     print(f"[calibrate] oracle {oracle_spec}: the study's design, {len(initial)} calls", file=out, flush=True)
     stop = cal.run(budget, batch)
@@ -415,7 +421,7 @@ def calibrate_command(data: str | None = None, preset: str | None = None, oracle
                       study_dir: str | None = None, out_dir: str | None = None, budget: int | None = None,
                       batch: int = 2, jobs: int | None = None, threads: int = 1, scheduler: str = "local",
                       poll_s: float = 30.0, seed: int = 0, partition: str | None = None, account: str | None = None,
-                      collect_only: bool = False, **surface) -> int:
+                      collect_only: bool = False, n_sets: int | None = None, **surface) -> int:
     """``python3 -m analysis calibrate``, one of three modes: ``oracle`` (the sequential loop on an analytic
     function, needs ``study_dir`` and ``out_dir``), ``preset`` (the loop on YADE runs, ``make calibrate``) or
     ``data`` (invert the surface fitted to a CSV: analysis.stats.calibration.calibrate_csv, with the keyword
@@ -429,7 +435,7 @@ def calibrate_command(data: str | None = None, preset: str | None = None, oracle
         if not study_dir or not out_dir:
             raise InputError("calibrate --oracle: needs --study DIR and --out DIR")
         res = calibrate_with_oracle(study_dir, oracle, out_dir, budget=40 if budget is None else budget,
-                                    batch=batch, seed=seed)
+                                    batch=batch, seed=seed, n_sets=n_sets)
         return 0 if res["stopped"] == "confirmed" else 1
     if preset:
         if not study_dir:

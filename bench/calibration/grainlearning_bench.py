@@ -263,7 +263,7 @@ def run_isolated(oracle_name: str, seed: int, variant: str, cap: int, limit_s: f
 
 
 # ---- the package's loop: read its calibration.json ----------------------------------------------------------
-def ours_summary(study, oracle_name: str, seed: int, path: Path) -> dict:
+def ours_summary(study, oracle_name: str, seed: int, path: Path, n_sets: int = 3) -> dict:
     """Calls to the first confirmed set and to three, replayed from the rounds of calibration.json: after round r
     the evaluations are the design's 28 (recomputed: same oracle, same seeds) plus every outcome of rounds 1..r,
     each slot's point is the one round r ran; the first round after which a slot's point meets the standard."""
@@ -289,7 +289,7 @@ def ours_summary(study, oracle_name: str, seed: int, path: Path) -> dict:
         if first is None and n_conf:
             first = {"round": rnd["round"], "calls": calls}
     assert calls == res["oracle_calls"], (calls, res["oracle_calls"])
-    done = res["stopped"] == "confirmed" and len(res["confirmed"]) == 3
+    done = res["stopped"] == "confirmed" and len(res["confirmed"]) == n_sets
     truth = []
     for c in res["confirmed"]:
         truth.append({"params": {k: c["params"][k] for k in ("static_friction", "rolling_friction")},
@@ -358,16 +358,23 @@ def markdown_table(res: dict) -> str:
             return f"{r['calls']}"
         to_true = r["calls_to_true_confirmed"]
         return f"{r['calls']}* ({to_true if to_true is not None else 'none' + (', timeout' if r.get('timed_out') else '')})"
-    head = ["oracle", "seed", "loop: 1st set", "loop: 3 sets"] + [f"GL {v}" for v in variants]
+    one = res.get("package_loop_one_set", {}).get("runs")
+    head = ["oracle", "seed", "loop: 1st set", "loop: 3 sets"] + (["loop --sets 1"] if one else []) + [
+        f"GL {v}" for v in variants]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 2 + "---:|" * (len(head) - 2)]
     for name, by_seed in res["package_loop"]["runs"].items():
         for seed, o in by_seed.items():
             row = [name, seed, str(o["calls_to_first"]), str(o["calls_to_three"])
                    + ("" if o["all_confirmed_true"] else "*")]
+            if one:
+                o1 = one[name][seed]
+                row.append(str(o1["calls_to_first"]) + ("" if o1["all_confirmed_true"] else "*"))
             row += [cell(res["grainlearning"]["runs"][v][name][seed]) for v in variants]
             lines.append("| " + " | ".join(row) + " |")
         med = [float(np.median([o[k] for o in by_seed.values()])) for k in ("calls_to_first", "calls_to_three")]
         row = [f"**{name} median**", "", f"{med[0]:g}", f"{med[1]:g}"]
+        if one:
+            row.append(f"{float(np.median([o['calls_to_first'] for o in one[name].values()])):g}")
         for v in variants:
             rs = list(res["grainlearning"]["runs"][v][name].values())
             m = np.median([r["calls"] if r["reached"] else math.inf for r in rs])
@@ -383,6 +390,8 @@ def main(argv=None) -> int:
         return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ours", required=True, help="folder of the package loop's <oracle>/seed<S>/calibration.json")
+    ap.add_argument("--ours-one", default=None, help="the same for the loop run as a one-target calibration "
+                    "(--sets 1)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--oracles", default="drum,drum_curved")
     ap.add_argument("--seeds", default="1,2,3")
@@ -399,14 +408,17 @@ def main(argv=None) -> int:
     variants = a.variants.split(",")
     mach, vers = machine(), versions()
     t0 = time.time()
-    ours, gl = {}, {v: {} for v in variants}
+    ours, ours1, gl = {}, {}, {v: {} for v in variants}
     for name in names:
-        ours[name] = {}
+        ours[name], ours1[name] = {}, {}
         for v in variants:
             gl[v][name] = {}
         for seed in seeds:
             ours[name][str(seed)] = ours_summary(study, name, seed, Path(a.ours) / name / f"seed{seed}" /
                                                  "calibration.json")
+            if a.ours_one:
+                ours1[name][str(seed)] = ours_summary(study, name, seed, Path(a.ours_one) / name / f"seed{seed}" /
+                                                      "calibration.json", n_sets=1)
             for v in variants:
                 r = run_isolated(name, seed, v, a.cap, a.time_limit)
                 gl[v][name][str(seed)] = r
@@ -417,13 +429,19 @@ def main(argv=None) -> int:
                       + (f" [{r['timed_out']}]" if r["timed_out"] else ""), flush=True)
             o = ours[name][str(seed)]
             print(f"[bench] {name} seed {seed} package loop: first confirmed after {o['calls_to_first']} calls, "
-                  f"three after {o['calls_to_three']}", flush=True)
+                  f"three after {o['calls_to_three']}"
+                  + (f"; as a one-target calibration: {ours1[name][str(seed)]['calls_to_first']}" if a.ours_one
+                     else ""), flush=True)
     table = []
     for name in names:
         for seed in seeds:
             o = ours[name][str(seed)]
             row = {"oracle": name, "seed": seed, "ours_calls_to_first": o["calls_to_first"],
                    "ours_calls_to_three": o["calls_to_three"], "ours_all_true": o["all_confirmed_true"]}
+            if a.ours_one:
+                o1 = ours1[name][str(seed)]
+                row["ours_one_set_calls"] = o1["calls_to_first"]
+                row["ours_one_set_true"] = o1["all_confirmed_true"]
             for v in variants:
                 r = gl[v][name][str(seed)]
                 row[f"grainlearning_{v}"] = r["calls"] if r["reached"] else f"not reached ({r['calls']})"
@@ -451,6 +469,9 @@ def main(argv=None) -> int:
                                  "the first confirmed set = 28 + the proposals of rounds 1..r, r the first round "
                                  "after which a slot's point met the standard",
                          "runs": ours},
+        **({"package_loop_one_set": {
+            "command": "the same with --sets 1 (a one-target calibration: one slot, at the middle of the feasible "
+                       "arc; the same standard)", "runs": ours1}} if a.ours_one else {}),
         "grainlearning": {"primary": PRIMARY, "settings": {v: settings_of(v) for v in variants},
                           "set_up": "BayesianCalibration.from_dict, DynamicSystem with a Python callback calling "
                                     "the oracle; obs_names [angle_deg, wall_ratio], obs_data [[52.6], [1.0]] (the "

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # make bench-calibration (issue 24, item 6): oracle calls to a confirmed 52.6-deg set, the package's sequential loop
-# (first confirmed set and three) against GrainLearning (one), on the analytic oracles drum and drum_curved
+# (first confirmed set and three; and as a one-target calibration, --sets 1) against GrainLearning (one), on the analytic oracles drum and drum_curved
 # (tests/synthetic/calibration_oracles.py), the study's box and its [calibration] standard, SEEDS seeds each.
 # GrainLearning lives only in a bench venv OUTSIDE the repository (default /work/venv-gl: Debian's python3 with
 # --system-site-packages + PyPI grainlearning, which brings scikit-learn >= 1.6 into the venv only); made here if
@@ -40,14 +40,20 @@ if [ -n "${LOOP_REV:-}" ]; then
   export CALIBRATION_BENCH_SRC="$src" CALIBRATION_BENCH_SRC_DESC="git archive of commit $rev"
   echo "bench-calibration: the loop from commit $rev ($src)"
 fi
+rm -rf "$work/ours_one"
 for o in ${oracles//,/ }; do
   for s in ${seeds//,/ }; do
-    log="$work/ours_${o}_seed$s.log"
-    (cd "$src" && PYTHONPATH="$src" nice -n 5 /usr/bin/python3 -m analysis calibrate --study studies/acerola_ccd \
-      --oracle "tests.synthetic.calibration_oracles:$o" --out "$work/ours/$o/seed$s" \
-      --budget "$budget" --batch "$batch" --seed "$s") > "$log" 2>&1 || { tail -5 "$log" >&2; exit 1; }
-    echo "package loop, $o seed $s: $(tail -1 "$log")"
+    # the loop as the study asks (three sets along the 52.6-deg set), and as a one-target calibration (--sets 1)
+    for variant in ours ours_one; do
+      sets=""; [ "$variant" = ours_one ] && sets="--sets 1"
+      log="$work/${variant}_${o}_seed$s.log"
+      (cd "$src" && PYTHONPATH="$src" nice -n 5 /usr/bin/python3 -m analysis calibrate --study studies/acerola_ccd \
+        --oracle "tests.synthetic.calibration_oracles:$o" --out "$work/$variant/$o/seed$s" \
+        --budget "$budget" --batch "$batch" --seed "$s" $sets) > "$log" 2>&1 || { tail -5 "$log" >&2; exit 1; }
+      echo "package loop ($variant), $o seed $s: $(tail -1 "$log")"
+    done
   done
 done
 env -u PYTHONPATH nice -n 5 "$venv/bin/python" -W ignore bench/calibration/grainlearning_bench.py --ours "$work/ours" \
+  --ours-one "$work/ours_one" \
   --out "$out" --oracles "$oracles" --seeds "$seeds" --cap "$cap" --ours-budget "$budget" --ours-batch "$batch"

@@ -14,9 +14,9 @@ from tests.synthetic import calibration_oracles as oracles
 STUDY = ROOT / "studies/acerola_ccd"
 
 
-def _check(result, target=52.6):
+def _check(result, target=52.6, n_sets=3):
     assert result["stopped"] == "confirmed"
-    assert len(result["confirmed"]) == 3
+    assert len(result["confirmed"]) == n_sets
     for c in result["confirmed"]:
         assert set(c) >= {"params", "mean_deg", "se_deg", "wall_ratio", "calls"}
         assert abs(c["mean_deg"] - target) <= 0.5 and c["se_deg"] <= 0.4 and c["wall_ratio"] >= 0.8
@@ -39,6 +39,16 @@ def test_three_sets_confirmed_against_the_truth(tmp_path, name, curvature, mu_s0
     assert sum(c["calls"] for c in on_disk["confirmed"]) <= on_disk["new_evaluations"]
 
 
+def test_one_set_mode_confirms_one_true_set_in_the_arcs_middle(tmp_path):
+    """--sets 1 (a one-target calibration, as GrainLearning's): one slot, at the middle of the feasible arc."""
+    res = calibrate_with_oracle(str(STUDY), "tests.synthetic.calibration_oracles:drum", str(tmp_path),
+                                budget=40, batch=2, seed=1, out=open("/dev/null", "w"), n_sets=1)
+    [(p, c)] = _check(res, n_sets=1)
+    assert abs(oracles.true_angle(p, 0.25) - 52.6) <= 0.5 and oracles.true_wall(p, 0.37) >= 0.8
+    assert [s["fraction"] for s in res["slots"]] == [0.5]
+    assert res["oracle_calls"] == 28 + res["new_evaluations"] and c["calls"] >= 2
+
+
 def test_failing_runs_are_survived(tmp_path):
     res = calibrate_with_oracle(str(STUDY), "tests.synthetic.calibration_oracles:drum_failing", str(tmp_path),
                                 budget=40, batch=2, seed=3, out=open("/dev/null", "w"))
@@ -59,6 +69,8 @@ def test_budget_stop_says_so(tmp_path):
     (["--oracle", "tests.synthetic.calibration_oracles:drum", "--study", str(STUDY)], "needs --study DIR and --out"),
     (["--oracle", "tests.synthetic.calibration_oracles:drum", "--preset", "paper", "--study", str(STUDY)],
      "exactly one of"),
+    (["--oracle", "tests.synthetic.calibration_oracles:drum", "--study", str(STUDY), "--out", "OUT", "--sets", "0"],
+     "--sets 0: must be an integer in 1..9"),
 ])
 def test_bad_input_one_line(tmp_path, capsys, args, text):
     from analysis.cli.main import main

@@ -12,10 +12,10 @@ from analysis.errors import InputError
 from analysis.study.definition import load_study
 
 
-def parse_points(text: str | None) -> list[int]:
-    """'27,28,21-24' -> [27, 28, 21, 22, 23, 24]; InputError on anything else."""
+def parse_points(text: str | None, default: list[int]) -> list[int]:
+    """'27,28,21-24' -> [27, 28, 21, 22, 23, 24], ``default`` for none; InputError on anything else."""
     if text is None or not str(text).strip():
-        return list(table.DEFAULT_POINTS)
+        return list(default)
     out: list[int] = []
     for tok in str(text).split(","):
         tok = tok.strip()
@@ -32,14 +32,16 @@ def parse_points(text: str | None) -> list[int]:
     return out
 
 
-def crosscheck(action: str, study_dir: str, points: str | None = None, preset: str = "paper",
+def crosscheck(action: str, study_dir: str, points: str | None = None, preset: str | None = None,
                cohesion: str = "matched", lever: str = "rstar", insert_floor: float = li.INSERT_FLOOR,
                liggghts: str = runner.LIGGGHTS, nice: int = 19, root: str | None = None, out: str | None = None) -> int:
-    """Do ``action`` on the design runs ``points`` names (default table.DEFAULT_POINTS); 0, or 1 when a run failed.
-    ``root``: where the point folders go (default ``<study>/crosscheck/liggghts_cdt``); ``out``: the input
-    files' folder (action ``input``)."""
+    """Do ``action`` on the design runs ``points`` names (default: the study's [crosscheck] points) with the drum
+    of ``preset`` (default: the [crosscheck] preset); 0, or 1 when a run failed. ``root``: where the point folders
+    go (default ``<study>/crosscheck/liggghts_cdt``); ``out``: the input files' folder (action ``input``)."""
     study = load_study(study_dir)
-    points = parse_points(points)
+    rules = li.rules(study)           # a study without [crosscheck] is refused here, in one line
+    points = parse_points(points, rules["points"])
+    preset = preset or rules["preset"]
     cases = [li.make_case(study, p, preset, cohesion, lever=lever, insert_floor=insert_floor)
              for p in points]   # unknown points fail here
     folders = root or os.path.join(str(study.directory), "crosscheck", runner.CODE)
@@ -76,7 +78,7 @@ def crosscheck(action: str, study_dir: str, points: str | None = None, preset: s
                   f"flags {s.get('flags')}", flush=True)
             if s["status"] == "failed":
                 failed.append(c.label)
-        if preset == "paper" and root is None:
+        if preset == rules["preset"] and root is None:
             paths = table.write_table(study)
             print(f"crosscheck: table {paths['md']}")
         if failed:

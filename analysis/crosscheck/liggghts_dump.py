@@ -2,7 +2,7 @@
 
 A dump (``dump custom ... id type x y z vx vy vz omegax omegay omegaz radius``, sorted by id) lists every member
 sphere. LIGGGHTS inserts a multisphere particle's spheres together, in template order, with consecutive ids,
-so clump j owns ids 12 j + 1 ... 12 j + 12 and its k-th sphere is the template's k-th. :func:`clumps_from_spheres`
+so clump j of m-sphere clumps owns ids m j + 1 ... m j + m and its k-th sphere is the template's k-th. :func:`clumps_from_spheres`
 turns the spheres back into rigid bodies in the format of :mod:`analysis.study.frames` (clump centre of mass,
 quaternion (w, x, y, z) from the template's body frame, velocity, angular velocity), and reports how far the
 spheres are from a rigid copy of the template (a wrong id order or a broken body shows there at once).

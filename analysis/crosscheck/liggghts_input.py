@@ -2,12 +2,13 @@
 
 What is carried over from the study (study.toml, the clump template, the preset) and how:
 
-* **Particle**: the template's 12 member spheres (principal frame, origin at the union's centre of mass) as a
+* **Particle**: the template's member spheres (principal frame, origin at the union's centre of mass) as a
   ``particletemplate/multisphere`` with the template's own mass and principal inertia (``mass``,
   ``inertia_tensor``: LIGGGHTS would otherwise estimate them by Monte Carlo), integrated by ``fix
   multisphere`` (Debian's build has it; it is the LIGGGHTS way to insert and integrate clumps: ``fix rigid``
-  cannot take inserted bodies). Count, density and drum from the preset (627 clumps, 1344.85 kg/m^3,
-  D = L = 0.1 m, 25 rpm, a 48-segment STL with end caps as YADE's facetCylinder).
+  cannot take inserted bodies). Count, drum and speed from the preset (``n_particles``, ``drum_diameter``,
+  ``drum_length``, ``speed_rpm``; an STL of ``drum_segments`` segments with end caps, as YADE's facetCylinder),
+  density from the study's ``[material] real_density``.
 * **Contact**: ``hertz tangential history``: Eqs. 1, 2 and 5 with E = 2 G (1 + nu); LIGGGHTS's damping is
   Eq. 4 (Tsuji) on the body mass of a multisphere particle, unclipped, so a contact rebounds with the asked e
   (the study's 'exact' convention). Same static friction particle-particle and particle-wall.
@@ -53,12 +54,12 @@ PARTICLE_TYPE, WALL_TYPE = 1, 2
 DUMP_COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius")
 SKIN_OVER_R = 0.5          # neighbour skin in member radii (not physics; the peer case used 0.49)
 INSERT_EVERY_S = 0.025     # s between insertion events
-INSERT_TIME_S = 0.4        # s over which the 627 clumps are inserted
+INSERT_TIME_S = 0.4        # s over which the preset's clumps are inserted
 INSERT_SPEED = 0.5         # m/s downwards at insertion
 INSERT_FLOOR = -0.05       # bottom of the insertion box [drum radii above the axis]; a steep, cohesive heap
-                           # (run 4: mu_s 0.8, mu_r 0.2, gamma 0.096) can reach it: then 0.25 (--insert-floor)
+                           # (seen at mu_s 0.8, mu_r 0.2, gamma 0.096) can reach it: then 0.25 (--insert-floor)
 MAX_INSERT_EVENTS = 200    # insertion events after INSERT_TIME_S before the fill gives up (the driver then fails it)
-RESTART_EVERY_SAMPLES = 5  # while turning: a restart every 5 samples (0.2 s, 30 deg: 4 facet segments)
+RESTART_EVERY_SAMPLES = 5  # while turning: a restart every 5 samples (0.2 s with samples every 0.04 s)
 
 
 def effective_modulus_same(young: float, poisson: float) -> float:
@@ -172,6 +173,14 @@ class Case:
                 + ("" if self.lever == "rstar" else f"_lever{self.lever}"))
 
 
+def rules(study: Study) -> dict:
+    """The study's validated ``[crosscheck]`` table (its points, preset, pairs, YADE columns); InputError (one line)
+    when it has none."""
+    if not study.crosscheck:
+        raise InputError(f"{study.path}: no [crosscheck] table: the study defines no cross-check points")
+    return study.crosscheck
+
+
 def design_row(study: Study, run: int) -> dict:
     """The physical factor values of design run ``run``; InputError if the design has no such run."""
     design = design_from_study(study)
@@ -182,9 +191,11 @@ def design_row(study: Study, run: int) -> dict:
     return {name: float(row[name]) for name in PARAM_NAMES}
 
 
-def make_case(study: Study, run: int, preset: str = "paper", cohesion: str = "matched",
+def make_case(study: Study, run: int, preset: str | None = None, cohesion: str = "matched",
               seed: int | None = None, lever: str = "rstar", insert_floor: float = INSERT_FLOOR) -> Case:
-    """The LIGGGHTS case of design run ``run`` with the drum and rules of ``preset``."""
+    """The LIGGGHTS case of design run ``run`` with the drum and rules of ``preset`` (default: the study's
+    [crosscheck] preset)."""
+    preset = preset or rules(study)["preset"]
     if cohesion not in COHESION_MODES:
         raise InputError(f"cohesion {cohesion!r} (allowed: {', '.join(COHESION_MODES)})")
     if not -0.5 <= insert_floor <= 0.5:

@@ -1,6 +1,9 @@
-"""The cross-check table and figure: EDEM (Table 2), YADE's three rolling models and LIGGGHTS cdt at the
+"""The cross-check table and figure: EDEM (Table 2), the study's YADE presets and LIGGGHTS cdt at the
 cross-check points (``<study>/report/crosscheck/crosscheck.{csv,md,png}``). Regenerable at any time: points or
 YADE runs that do not exist yet are blank (marked pending), never guessed.
+
+Which points, axial pairs, notes and YADE presets: the study's ``[crosscheck]`` table (study.toml); a point's
+role and a pair's label are read from the design.
 """
 from __future__ import annotations
 
@@ -12,21 +15,25 @@ from datetime import datetime
 import numpy as np
 import pandas as pd
 
-from analysis.crosscheck.liggghts_input import COHESION_MODES
+from analysis.crosscheck.liggghts_input import COHESION_MODES, rules
+from analysis.errors import InputError
 from analysis.results import runs_table
 from analysis.stats.design import design_from_study
 from analysis.study import run_files
 from analysis.study.definition import Study
 
-DEFAULT_POINTS = (27, 28, 23, 24, 21, 22, 2, 4, 12, 14)
-YADE_PRESETS = (("paper", "YADE own law (paper)"), ("paper_object_rolling", "YADE object rolling, every 10 (paper_object_rolling)"),
-                ("paper_eq7", "YADE Eq. 7 every step (paper_eq7)"))
 # LIGGGHTS variants: (column, cohesion, lever, label); the first is the cross-check itself
 LIGGGHTS_CODES = (("liggghts_cdt", "matched", "rstar", "LIGGGHTS cdt"),
                   ("liggghts_cdt_cohoff", "off", "rstar", "LIGGGHTS cdt, no cohesion"),
                   ("liggghts_cdt_leveryade", "matched", "yade", "LIGGGHTS cdt, YADE's lever"))
-ROLES = {27: "centre", 28: "centre", 23: "mu_r axial low", 24: "mu_r axial high", 21: "mu_s axial low",
-         22: "mu_s axial high"}
+# the parameters' symbols in the table's words
+SYMBOLS = {"shear_modulus": "G", "restitution": "e", "static_friction": "mu_s", "rolling_friction": "mu_r",
+           "interface_energy": "gamma"}
+
+
+def yade_presets(study: Study) -> list[tuple[str, str]]:
+    """(preset, column label) of the YADE presets set beside LIGGGHTS, in table order."""
+    return list(rules(study)["yade"].items())
 
 
 def short_flags(status: str, reason: str) -> str:
@@ -39,24 +46,47 @@ def short_flags(status: str, reason: str) -> str:
     return ",".join(dict.fromkeys(out))
 
 
-AXIAL_NAMES = {"x1": "G", "x2": "e", "x3": "mu_s", "x4": "mu_r", "x5": "gamma"}
+def symbol(study: Study, key: str) -> str:
+    """The table's symbol of factor ``key`` (x1..xk): 'G', 'mu_r', ..."""
+    name = study.factor(key).name
+    return SYMBOLS.get(name, name)
 
 
-def role(run: int, coded: dict) -> str:
-    """What the design point is: its ROLES name, '<factor> axial low|high' (one factor off the centre, beyond
-    +-1), or 'factorial' with the notes that matter here."""
-    if run in ROLES:
-        return ROLES[run]
+def role(coded: dict, study: Study) -> str:
+    """What the design point at ``coded`` (factor key -> coded level) is: 'centre', '<factor> axial low|high' (one
+    factor off the centre, beyond +-1), or 'factorial' with the study's [crosscheck] factorial_notes that apply."""
     off = {k: v for k, v in coded.items() if abs(v) > 1e-9}
+    if not off:
+        return "centre"
     if len(off) == 1 and abs(next(iter(off.values()))) > 1:
         (k, v), = off.items()
-        return f"{AXIAL_NAMES.get(k, k)} axial {'high' if v > 0 else 'low'}"
-    parts = []
-    if coded["x3"] == -1:
-        parts.append("mu_s 0.2 (*)")
-    if coded["x4"] >= 1:
-        parts.append("high mu_r")
+        return f"{symbol(study, k)} axial {'high' if v > 0 else 'low'}"
+    parts = [n["note"] for n in rules(study)["factorial_notes"] if abs(coded[n["factor"]] - n["level"]) < 1e-9]
     return "factorial" + (": " + ", ".join(parts) if parts else "")
+
+
+def pair_label(study: Study, design: pd.DataFrame, low: int, high: int) -> str:
+    """'mu_r 0.004 -> 0.246 (runs 23 -> 24)': the one factor the two design runs differ in, at its tabulated levels
+    (``design``: design_from_study indexed by run); InputError for a pair that is not one factor's."""
+    if low not in design.index or high not in design.index:
+        raise InputError(f"{study.path}: [crosscheck] axial pair {low} -> {high}: no such design run")
+    a, b = design.loc[low], design.loc[high]
+    keys = [k for k in study.factor_keys if abs(float(a[k]) - float(b[k])) > 1e-9]
+    if len(keys) != 1:
+        raise InputError(f"{study.path}: [crosscheck] axial pair {low} -> {high} differs in {len(keys)} factors, "
+                         "not one")
+    f = study.factor(keys[0])
+
+    def level(coded: float) -> float:
+        return f.levels[int(np.argmin([abs(float(coded) - c) for c in f.coded_levels]))]
+
+    return f"{symbol(study, f.key)} {level(a[f.key]):g} -> {level(b[f.key]):g} (runs {low} -> {high})"
+
+
+def centre_runs(design: pd.DataFrame, study: Study) -> list[int]:
+    """The design's centre runs (every factor at coded 0), in run order."""
+    at_centre = np.all(np.abs(design[study.factor_keys].to_numpy(float)) < 1e-9, axis=1)
+    return [int(r) for r in design.index[at_centre]]
 
 
 def liggghts_summary(study: Study, run: int, cohesion: str, lever: str = "rstar") -> tuple[dict | None, str]:
@@ -72,11 +102,13 @@ def liggghts_summary(study: Study, run: int, cohesion: str, lever: str = "rstar"
 
 
 def points_with_results(study: Study) -> tuple[int, ...]:
-    """DEFAULT_POINTS, then any other design point with a finished LIGGGHTS folder (``runNN``), in run order."""
+    """The study's [crosscheck] points, then any other design point with a finished LIGGGHTS folder (``runNN``),
+    in run order."""
+    points = rules(study)["points"]
     root = os.path.join(str(study.directory), "crosscheck", "liggghts_cdt")
     found = {int(m.group(1)) for name in (os.listdir(root) if os.path.isdir(root) else [])
              if (m := re.fullmatch(r"run(\d+)", name)) and run_files.read_summary(os.path.join(root, name))}
-    return tuple(DEFAULT_POINTS) + tuple(sorted(found - set(DEFAULT_POINTS)))
+    return tuple(points) + tuple(sorted(found - set(points)))
 
 
 def _interval(summary: dict) -> tuple[float, float] | None:
@@ -113,11 +145,11 @@ def side_by_side(yade: dict, liggghts: dict) -> dict | None:
 
 def side_by_side_pairs(study: Study, points) -> list[dict]:
     """side_by_side() for every point whose LIGGGHTS run (matched cohesion, its own lever) ran beside the
-    YADE run of one of the YADE_PRESETS."""
+    YADE run of one of the study's YADE presets."""
     out = []
     for run in points:
         lig, _ = liggghts_summary(study, run, "matched")
-        for preset, _ in YADE_PRESETS:
+        for preset, _ in yade_presets(study):
             y = run_files.read_summary(os.path.join(str(study.directory), "runs", preset, f"run{run:02d}"))
             pair = side_by_side(y, lig) if y is not None and lig is not None else None
             if pair:
@@ -125,18 +157,22 @@ def side_by_side_pairs(study: Study, points) -> list[dict]:
     return out
 
 
-def build_table(study: Study, points=DEFAULT_POINTS) -> pd.DataFrame:
+def build_table(study: Study, points=None) -> pd.DataFrame:
+    """One row a point (default: the study's [crosscheck] points): its design values and role, EDEM's angle, each
+    YADE preset's and each LIGGGHTS variant's angle, SE, flags and cost."""
+    points = rules(study)["points"] if points is None else points
     design = design_from_study(study).set_index("run")
     edem = pd.read_csv(study.table_path()).set_index("run")
-    yade = {p: runs_table.collect(study.directory, p, flow=False).set_index("run") for p, _ in YADE_PRESETS
+    presets = yade_presets(study)
+    yade = {p: runs_table.collect(study.directory, p, flow=False).set_index("run") for p, _ in presets
             if (study.directory / "runs" / p).is_dir()}
     rows = []
     for run in points:
         d = design.loc[run]
         coded = {k: float(d[k]) for k in study.factor_keys}
-        row = {"run": run, "role": role(run, coded), **{f.name: float(d[f.name]) for f in study.factors},
+        row = {"run": run, "role": role(coded, study), **{f.name: float(d[f.name]) for f in study.factors},
                "edem": float(edem.loc[run, "phi"]), "edem_flags": "*" if int(edem.loc[run, "inconsistent"]) else ""}
-        for p, _ in YADE_PRESETS:
+        for p, _ in presets:
             t = yade.get(p)
             r = t.loc[run] if t is not None and run in t.index else None
             ok = r is not None and math.isfinite(float(r["phi"]))
@@ -196,8 +232,8 @@ def comparisons(df: pd.DataFrame, ref: str, other: str) -> dict:
             "runs": [int(r) for r in both["run"]]}
 
 
-def code_columns(df: pd.DataFrame) -> list[tuple[str, str]]:
-    cols = [("edem", "EDEM (Table 2)")] + [(p, lab) for p, lab in YADE_PRESETS]
+def code_columns(df: pd.DataFrame, study: Study) -> list[tuple[str, str]]:
+    cols = [("edem", "EDEM (Table 2)")] + yade_presets(study)
     for j, (key, _, _, lab) in enumerate(LIGGGHTS_CODES):
         if key in df and (j == 0 or np.isfinite(df[key]).any()):
             cols.append((key, lab))
@@ -224,7 +260,9 @@ def side_by_side_lines(pairs: list[dict]) -> list[str]:
 
 
 def markdown(df: pd.DataFrame, study: Study) -> str:
-    cols = code_columns(df)
+    cols = code_columns(df, study)
+    design = design_from_study(study).set_index("run")
+    pairs = [(pair_label(study, design, p["low"], p["high"]), p) for p in rules(study)["axial_pairs"]]
     head = ("| run | point | G MPa | e | mu_s | mu_r | gamma | " + " | ".join(lab for _, lab in cols) + " |")
     out = ["# Cross-check: the drum in EDEM, YADE and LIGGGHTS at the same design points",
            "",
@@ -249,10 +287,11 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         c = comparisons(df, "edem", key)
         if c["n"]:
             out.append(f"| {lab} | {c['n']} ({', '.join(map(str, c['runs']))}) | {c['mean']:+.2f} | {c['rmse']:.2f} |")
-    # the same points for every code: those where YADE's law, Eq. 7 every step and LIGGGHTS cdt all have an angle,
-    # all of them and those EDEM did not flag (*)
-    trio = ["paper", "paper_eq7", "liggghts_cdt"]
-    common = df[np.all([np.isfinite(df[k]) for k in trio if k in df], axis=0)] if all(k in df for k in trio) else df.iloc[:0]
+    # the same points for every code: those where the [crosscheck] common YADE presets and LIGGGHTS cdt all have an
+    # angle, all of them and those EDEM did not flag (*)
+    trio = rules(study)["common"] + ["liggghts_cdt"] if rules(study)["common"] else []
+    common = (df[np.all([np.isfinite(df[k]) for k in trio], axis=0)] if trio and all(k in df for k in trio)
+              else df.iloc[:0])
     for name, sub in (("all common points", common), ("common points EDEM did not flag", common[common["edem_flags"] == ""])):
         if sub.empty:
             continue
@@ -275,7 +314,8 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
         c = f"{k}_se"
         return float(t.loc[run, c]) if c in t and run in t.index else math.nan
 
-    for name, lo, hi in (("mu_r 0.004 -> 0.246 (runs 23 -> 24)", 23, 24), ("mu_s 0.018 -> 0.982 (runs 21 -> 22)", 21, 22)):
+    for name, pair in pairs:
+        lo, hi = pair["low"], pair["high"]
         e = pair_effects(df, lo, hi, keys)
         cells = []
         for k in keys:
@@ -283,14 +323,16 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
             cells.append("-" if not math.isfinite(e[k]) else f"{e[k]:+.2f}" + (f" ± {se:.2f}" if math.isfinite(se) else ""))
         out.append(f"| {name} | " + " | ".join(cells) + " |")
         com = [f"{k}_com" for k in keys if f"{k}_com" in df]
-        if lo == 23 and com:
+        if pair["com_angle"] and com:
             ec = pair_effects(df, lo, hi, com)
             out.append("| same, COM angle | " + " | ".join(
                 "-" if f"{k}_com" not in ec or not math.isfinite(ec[f"{k}_com"]) else f"{ec[f'{k}_com']:+.2f}"
                 for k in keys) + " |")
-    if 27 in t.index and 28 in t.index:
-        cen = {k: float(np.mean([t.loc[27, k], t.loc[28, k]])) for k in keys}
-        out.append("| centre, mean of runs 27 and 28 (angle) | " + " | ".join(
+    centres = [r for r in centre_runs(design, study) if r in t.index]
+    if len(centres) >= 2:
+        cen = {k: float(np.mean([t.loc[r, k] for r in centres])) for k in keys}
+        runs = ", ".join(map(str, centres[:-1])) + f" and {centres[-1]}"
+        out.append(f"| centre, mean of runs {runs} (angle) | " + " | ".join(
             "-" if not math.isfinite(cen[k]) else f"{cen[k]:.2f}" for k in keys) + " |")
     out += ["", "## LIGGGHTS points: bed and cost (one process each, beside the CCD's YADE jobs; nice 19 unless the side-by-side section below says otherwise)", "",
             "| point | variant | COM angle (sd) | wall layer / drum | simulated s | wall s | CPU s | CPU s per simulated s (turning) | finished |",
@@ -311,14 +353,18 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
     return "\n".join(out) + "\n"
 
 
-def figure(df: pd.DataFrame, path: str) -> str:
+# (colour, marker) of the study's YADE presets, in table order (beyond them: grey crosses)
+YADE_STYLES = (("tab:blue", "o"), ("tab:cyan", "v"), ("tab:green", "D"))
+
+
+def figure(df: pd.DataFrame, study: Study, path: str) -> str:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    cols = code_columns(df)
-    styles = {"edem": ("k", "s"), "paper": ("tab:blue", "o"), "paper_object_rolling": ("tab:cyan", "v"),
-              "paper_eq7": ("tab:green", "D"), "liggghts_cdt": ("tab:red", "^"), "liggghts_cdt_cohoff": ("tab:orange", "<"),
-              "liggghts_cdt_leveryade": ("tab:purple", ">")}
+    cols = code_columns(df, study)
+    styles = {"edem": ("k", "s"), "liggghts_cdt": ("tab:red", "^"), "liggghts_cdt_cohoff": ("tab:orange", "<"),
+              "liggghts_cdt_leveryade": ("tab:purple", ">"),
+              **{p: st for (p, _), st in zip(yade_presets(study), YADE_STYLES)}}
     fig, ax = plt.subplots(figsize=(13, 5.2))
     x = np.arange(len(df))
     width = 0.8 / len(cols)
@@ -342,7 +388,7 @@ def figure(df: pd.DataFrame, path: str) -> str:
                        fontsize=7)
     ax.set_ylim(0, 70)
     ax.set_ylabel("dynamic angle of repose (deg)")
-    ax.set_title("Same drum, same points: EDEM, YADE (three rolling models), LIGGGHTS cdt\n"
+    ax.set_title(f"Same drum, same points: EDEM, YADE ({len(yade_presets(study))} presets), LIGGGHTS cdt\n"
                  "hollow = flagged (EDEM *, slip, unsettled, unsteady); bars = SE; no marker = not run yet", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -354,13 +400,14 @@ def figure(df: pd.DataFrame, path: str) -> str:
 
 def write_table(study: Study, points=None, out_dir: str | None = None) -> dict:
     """crosscheck.{csv,md,png} in ``out_dir`` (default <study>/report/crosscheck) at ``points`` (default
-    points_with_results: DEFAULT_POINTS and any other point LIGGGHTS has finished)."""
+    points_with_results: the study's [crosscheck] points and any other point LIGGGHTS has finished)."""
     out_dir = out_dir or os.path.join(str(study.directory), "report", "crosscheck")
-    os.makedirs(out_dir, exist_ok=True)
     df = build_table(study, points_with_results(study) if points is None else points)
+    text = markdown(df, study)        # a bad [crosscheck] pair is refused here, before any file is written
+    os.makedirs(out_dir, exist_ok=True)
     paths = {"csv": os.path.join(out_dir, "crosscheck.csv"), "md": os.path.join(out_dir, "crosscheck.md"),
              "png": os.path.join(out_dir, "crosscheck.png")}
     df.to_csv(paths["csv"], index=False, float_format="%.4f")
-    run_files.write_text_atomic(paths["md"], markdown(df, study))
-    figure(df, paths["png"])
+    run_files.write_text_atomic(paths["md"], text)
+    figure(df, study, paths["png"])
     return paths

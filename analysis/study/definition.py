@@ -19,7 +19,8 @@ import pandas as pd
 from analysis.errors import InputError
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
-SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen", "speeds", "fixed")
+SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen", "speeds", "fixed",
+                     "crosscheck")
 KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # section: (required keys, optional keys)
     "study": (("name",), ("title", "source")),
@@ -124,6 +125,9 @@ class Study:
     screen: dict[str, Any] = field(default_factory=dict)
     # [speeds]: the calibration's confirmed family run at other drum speeds (SPEEDS_DEFAULTS; make speeds)
     speeds: dict[str, Any] = field(default_factory=dict)
+    # [crosscheck]: the LIGGGHTS cross-check's design points, their pairs and notes, its YADE columns
+    # (CROSSCHECK_DEFAULTS); {} when the study defines no cross-check
+    crosscheck: dict[str, Any] = field(default_factory=dict)
     # [fixed]: contact parameters held constant (parameter name -> SI value), those that are not factors
     fixed: dict[str, float] = field(default_factory=dict)
     # True when study.toml has a [paper] section: the report then sets the study's runs beside the paper's
@@ -424,6 +428,73 @@ def _speeds_section(src: str, table: Any, presets: dict, drum_rpm: float) -> dic
     return out
 
 
+# [crosscheck] key -> default (None: required when the section is used); python3 -m analysis crosscheck, issue 16
+CROSSCHECK_DEFAULTS: dict[str, Any] = {
+    "preset": None,           # whose drum, particle count and phase rules the LIGGGHTS points take
+    "points": None,           # the design runs of the table (and of crosscheck run), in table order
+    "axial_pairs": [],        # {low, high, com_angle}: effects high minus low (and of the COM angle if com_angle)
+    "factorial_notes": [],    # {factor, level, note}: words the table adds to a factorial point at that coded level
+    "yade": {},               # YADE presets set beside LIGGGHTS: preset -> column label, in table order
+    "common": [],             # the RMSE on the same points: where these YADE presets and LIGGGHTS all have an angle
+}
+
+
+def _run_ids(where: str, key: str, value: Any) -> list[int]:
+    """A non-empty list of distinct run ids (integers >= 1); InputError naming ``where`` ``key`` otherwise."""
+    if (not isinstance(value, list) or not value or len(set(value)) != len(value)
+            or any(isinstance(r, bool) or not isinstance(r, int) or r < 1 for r in value)):
+        raise InputError(f"{where} {key} = {value!r} must be a list of distinct run ids (integers >= 1)")
+    return list(value)
+
+
+def _entries(where: str, key: str, value: Any, required: tuple[str, ...], optional: tuple[str, ...]) -> list[dict]:
+    """A list of inline tables with the keys ``required`` (+ ``optional``); InputError otherwise."""
+    if not isinstance(value, list) or any(not isinstance(e, dict) for e in value):
+        raise InputError(f"{where} {key} must be a list of tables {{{', '.join(required + optional)}}}")
+    for e in value:
+        _check_keys(f"{where} {key}", e, required, optional)
+    return value
+
+
+def _crosscheck_section(src: str, table: Any, factor_keys: list[str], presets: dict, design: dict) -> dict[str, Any]:
+    """[crosscheck]: validated, with defaults filled in; {} when the study has no such section."""
+    if table is None:
+        return {}
+    where = _section(f"{src}: [crosscheck]", table, CROSSCHECK_DEFAULTS)
+    out = {k: table.get(k, v) for k, v in CROSSCHECK_DEFAULTS.items()}
+    if not design.get("table2"):
+        raise InputError(f"{where} needs the reference code's run table ([design] table2): its angle is a column")
+    names = ", ".join(sorted(presets)) or "none"
+    if not isinstance(out["preset"], str) or out["preset"] not in presets:
+        raise InputError(f"{where} preset = {out['preset']!r} must name a preset of the study ({names})")
+    out["points"] = _run_ids(where, "points", out["points"])
+    pairs = []
+    for e in _entries(where, "axial_pairs", out["axial_pairs"], ("low", "high"), ("com_angle",)):
+        low, high = _run_ids(where, "axial_pairs", [e["low"], e["high"]])
+        if not isinstance(e.get("com_angle", False), bool):
+            raise InputError(f"{where} axial_pairs com_angle = {e['com_angle']!r} must be true or false")
+        pairs.append({"low": low, "high": high, "com_angle": e.get("com_angle", False)})
+    out["axial_pairs"] = pairs
+    notes = []
+    for e in _entries(where, "factorial_notes", out["factorial_notes"], ("factor", "level", "note"), ()):
+        if e["factor"] not in factor_keys:
+            raise InputError(f"{where} factorial_notes factor = {e['factor']!r} must be a factor key "
+                             f"({', '.join(factor_keys)})")
+        if not isinstance(e["note"], str) or not e["note"].strip():
+            raise InputError(f"{where} factorial_notes note = {e['note']!r} must be a non-empty string")
+        notes.append({"factor": e["factor"], "level": float(_num(f"{where} factorial_notes level", e["level"])),
+                      "note": e["note"]})
+    out["factorial_notes"] = notes
+    yade = out["yade"]
+    if (not isinstance(yade, dict) or any(p not in presets for p in yade)
+            or any(not isinstance(v, str) or not v.strip() for v in yade.values())):
+        raise InputError(f"{where} yade must be a table of presets of the study ({names}), each with its column label")
+    if not isinstance(out["common"], list) or any(p not in yade for p in out["common"]):
+        raise InputError(f"{where} common = {out['common']!r} must be a list of the presets in [crosscheck.yade]")
+    out["yade"], out["common"] = dict(yade), list(out["common"])
+    return out
+
+
 def load_study(path: str | Path) -> Study:
     """Read ``DIR/study.toml`` (or the toml file itself) and validate it; raises InputError."""
     p = Path(path)
@@ -512,9 +583,11 @@ def load_study(path: str | Path) -> Study:
     clump = _clump_section(src, data.get("clump"))
     screen = _screen_section(src, data.get("screen"), [f.key for f in factors], presets)
     speeds = _speeds_section(src, data.get("speeds"), presets, float(drum["speed_rpm"]))
+    crosscheck = _crosscheck_section(src, data.get("crosscheck"), [f.key for f in factors], presets, des)
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
                  drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
-                 calibration=calibration, clump=clump, screen=screen, speeds=speeds, fixed=fixed,
+                 calibration=calibration, clump=clump, screen=screen, speeds=speeds, crosscheck=crosscheck,
+                 fixed=fixed,
                  has_paper="paper" in data)

@@ -7,8 +7,12 @@ import pandas as pd
 import pytest
 
 from analysis.crosscheck import table
+from analysis.errors import InputError
 from analysis.paths import ROOT
+from analysis.stats.design import design_from_study
 from analysis.study.definition import load_study
+
+STUDY = ROOT / "studies" / "acerola_ccd"
 
 
 def test_short_flags():
@@ -79,13 +83,77 @@ def test_side_by_side_pairs_only_runs_that_ran_at_the_same_time():
 
 
 def test_the_table_takes_every_finished_liggghts_point():
-    study = load_study(ROOT / "studies" / "acerola_ccd")
+    """The study's [crosscheck] points first, in their order, then run 26 (a finished LIGGGHTS folder, not one of
+    them), once each."""
+    study = load_study(STUDY)
     pts = table.points_with_results(study)
-    assert pts[:len(table.DEFAULT_POINTS)] == table.DEFAULT_POINTS and len(set(pts)) == len(pts)
+    points = tuple(study.crosscheck["points"])
+    assert pts[:len(points)] == points and len(set(pts)) == len(pts)
+    assert 26 not in points and 26 in pts[len(points):]
 
 
 def test_roles_name_axial_points_by_their_factor():
-    assert table.role(26, {"x1": 0, "x2": 0, "x3": 0, "x4": 0, "x5": 1.607}) == "gamma axial high"
-    assert table.role(17, {"x1": -1.607, "x2": 0, "x3": 0, "x4": 0, "x5": 0}) == "G axial low"
-    assert table.role(24, {"x1": 0, "x2": 0, "x3": 0, "x4": 1.607, "x5": 0}) == "mu_r axial high"
-    assert table.role(2, {"x1": -1, "x2": -1, "x3": -1, "x4": 1, "x5": -1}) == "factorial: mu_s 0.2 (*), high mu_r"
+    study = load_study(STUDY)
+    assert table.role({"x1": 0, "x2": 0, "x3": 0, "x4": 0, "x5": 1.607}, study) == "gamma axial high"
+    assert table.role({"x1": -1.607, "x2": 0, "x3": 0, "x4": 0, "x5": 0}, study) == "G axial low"
+    assert table.role({"x1": 0, "x2": 0, "x3": 0, "x4": 1.607, "x5": 0}, study) == "mu_r axial high"
+    assert table.role({"x1": 0, "x2": 0, "x3": 0, "x4": 0, "x5": 0}, study) == "centre"
+    assert table.role({"x1": -1, "x2": -1, "x3": -1, "x4": 1, "x5": -1}, study) == "factorial: mu_s 0.2 (*), high mu_r"
+    assert table.role({"x1": -1, "x2": -1, "x3": 1, "x4": -1, "x5": 1}, study) == "factorial"
+
+
+def _study_with(tmp_path, *replacements):
+    """A copy of the acerola study (its table2.csv beside it) with lines of study.toml replaced: (old, new), ..."""
+    text = (STUDY / "study.toml").read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    (tmp_path / "study.toml").write_text(text)
+    (tmp_path / "table2.csv").write_text((STUDY / "table2.csv").read_text())
+    return load_study(tmp_path)
+
+
+def test_a_factorial_points_notes_are_the_studys(tmp_path):
+    """The notes come from [crosscheck] factorial_notes: other words at another level change the role."""
+    study = _study_with(tmp_path, ('{factor = "x4", level = 1, note = "high mu_r"}',
+                                   '{factor = "x1", level = 1, note = "stiff"}'))
+    assert table.role({"x1": 1, "x2": -1, "x3": -1, "x4": 1, "x5": -1}, study) == "factorial: mu_s 0.2 (*), stiff"
+    assert table.role({"x1": -1, "x2": -1, "x3": 1, "x4": 1, "x5": -1}, study) == "factorial"
+
+
+def test_pair_labels_and_centres_come_from_the_design():
+    """A pair's label names the one factor its runs differ in at Table 3's printed axial levels (rolling friction
+    0.004 and 0.246, static friction 0.018 and 0.982), not the design's exact values (0.00446, 0.0178); the centre
+    runs are those at coded 0 in every factor (the CCD's last two, 27 and 28)."""
+    study = load_study(STUDY)
+    design = design_from_study(study).set_index("run")
+    assert table.pair_label(study, design, 23, 24) == "mu_r 0.004 -> 0.246 (runs 23 -> 24)"
+    assert table.pair_label(study, design, 21, 22) == "mu_s 0.018 -> 0.982 (runs 21 -> 22)"
+    assert table.centre_runs(design, study) == [27, 28]
+    with pytest.raises(InputError, match=r"axial pair 1 -> 2 differs in 2 factors, not one"):
+        table.pair_label(study, design, 1, 2)       # Table 2's runs 1 and 2 differ in x1 and x5
+    with pytest.raises(InputError, match="no such design run"):
+        table.pair_label(study, design, 23, 99)
+
+
+def test_a_pair_of_the_study_that_is_not_one_factors_is_refused_before_any_file(tmp_path):
+    study = _study_with(tmp_path, ("{low = 21, high = 22}", "{low = 21, high = 24}"))
+    with pytest.raises(InputError, match=r"axial pair 21 -> 24 differs in 2 factors") as e:
+        table.write_table(study, points=(21, 24), out_dir=str(tmp_path / "out"))
+    assert "\n" not in str(e.value) and not (tmp_path / "out").exists()
+
+
+def test_the_yade_columns_are_the_studys(tmp_path):
+    """[crosscheck.yade] chooses the YADE presets and their labels: one preset, relabelled, is one column (its
+    study folder has no runs: pending)."""
+    study = _study_with(tmp_path, ('common = ["paper", "paper_eq7"]', "common = []"),
+                        ('paper = "YADE own law (paper)"', 'paper_eq7 = "Eq. 7"'),
+                        ('paper_object_rolling = "YADE object rolling, every 10 (paper_object_rolling)"\n', ""),
+                        ('paper_eq7 = "YADE Eq. 7 every step (paper_eq7)"\n', ""))
+    df = table.build_table(study, points=(27,))
+    assert table.code_columns(df, study)[:2] == [("edem", "EDEM (Table 2)"), ("paper_eq7", "Eq. 7")]
+    assert "paper" not in df and "paper_object_rolling" not in df and df.iloc[0]["paper_eq7_flags"] == "pending"
+    md = table.markdown(df, study)
+    head = next(ln for ln in md.splitlines() if ln.startswith("| run | point |"))
+    assert "| Eq. 7 |" in head and "YADE own law" not in head
+    assert "RMSE against EDEM on the same" not in md          # no common presets: no same-points line

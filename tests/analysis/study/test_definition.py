@@ -89,6 +89,22 @@ def write(tmp_path, text):
      "[speeds] preset 'paper_eq7_wall05' must set a speed_rpm other than the base's 25 rpm"),
     ('speed_rpm = 40.0', 'speed_rpm = 25.0', "[speeds] preset 'paper_eq7_40rpm' must set a speed_rpm other than"),
     ('replicates = 1 ', 'replicates = 0 ', "[speeds] replicates = 0 must be an integer in 1..6"),
+    ('preset = "paper" ', 'preset = "paper9" ', "[crosscheck] preset = 'paper9' must name a preset of the study"),
+    ('points = [27, 28, 23,', 'points = [27, 27, 23,', "[crosscheck] points = [27, 27, 23, 24, 21, 22, 2, 4, 12, 14] "
+     "must be a list of distinct run ids"),
+    ('points = [27, 28, 23,', 'points = [0, 28, 23,', "[crosscheck] points = [0, 28, "),
+    ('{low = 21, high = 22}', '{low = 21, high = 21}', "[crosscheck] axial_pairs = [21, 21] must be a list of distinct"),
+    ('{low = 21, high = 22}', '{low = 21}', "[crosscheck] axial_pairs: missing key 'high'"),
+    ('high = 24, com_angle = true}', 'high = 24, com_angle = 1}', "[crosscheck] axial_pairs com_angle = 1 must be true"),
+    ('{factor = "x3", level = -1,', '{factor = "x6", level = -1,', "[crosscheck] factorial_notes factor = 'x6' must be"),
+    ('level = 1, note = "high mu_r"', 'level = "+1", note = "high mu_r"', "factorial_notes level: '+1' is not a finite"),
+    ('note = "high mu_r"', 'note = ""', "[crosscheck] factorial_notes note = '' must be a non-empty string"),
+    ('common = ["paper", "paper_eq7"]', 'common = ["paper_lever"]', "[crosscheck] common = ['paper_lever'] must be a "
+     "list of the presets in [crosscheck.yade]"),
+    ('paper_eq7 = "YADE Eq. 7 every step (paper_eq7)"', 'paper_eq9 = "YADE"', "[crosscheck] yade must be a table of "
+     "presets of the study"),
+    ('table2 = "table2.csv"', '', "[crosscheck] needs the reference code's run table ([design] table2)"),
+    ('axial_pairs = [', 'axial_pair = [', "[crosscheck] unknown key 'axial_pair'"),
     ('taper = 0.5', 'taper = 2.5', "[clump] taper = 2.5 must be a number in [0, 1.9]"),
     ('jitter_over_r = 0.05', 'jiter_over_r = 0.05', "[clump] unknown key 'jiter_over_r'"),
     ('label = "acerola"', 'label = ""', "[clump] label = '' must be a non-empty string"),
@@ -129,6 +145,20 @@ def test_paper_section_is_study_data(tmp_path):
     assert bare.paper == {"removed_runs": [], "best_runs": [], "dominant_factors": [], "removed_note": "",
                           "star_note": "", "surface": None}
     assert not bare.has_paper and bare.paper_table is None
+
+
+def test_crosscheck_section_is_study_data(tmp_path):
+    """[crosscheck] as written in study.toml, the defaults filled in; a study without it has none."""
+    c = load_study(STUDY).crosscheck
+    assert c["preset"] == "paper" and c["points"] == [27, 28, 23, 24, 21, 22, 2, 4, 12, 14]
+    assert c["axial_pairs"] == [{"low": 23, "high": 24, "com_angle": True}, {"low": 21, "high": 22, "com_angle": False}]
+    assert [n["factor"] for n in c["factorial_notes"]] == ["x3", "x4"] and c["factorial_notes"][0]["level"] == -1.0
+    assert list(c["yade"]) == ["paper", "paper_object_rolling", "paper_eq7"] and c["common"] == ["paper", "paper_eq7"]
+    start, end = TOML.index("[crosscheck]"), TOML.index("[clump]")
+    assert load_study(write(tmp_path, TOML[:start] + TOML[end:])).crosscheck == {}
+    minimal = TOML[:start] + '[crosscheck]\npreset = "smoke"\npoints = [3]\n' + TOML[end:]
+    assert load_study(write(tmp_path, minimal)).crosscheck == {
+        "preset": "smoke", "points": [3], "axial_pairs": [], "factorial_notes": [], "yade": {}, "common": []}
 
 
 def test_paper_surface_and_fixed_parameters_are_validated(tmp_path):

@@ -5,7 +5,7 @@ a write tells). ``make ccd``, ``make confirm``, ``make calibrate`` and ``make cr
 before they take a lock or start YADE; it refuses in one line (InputError, exit 2) naming the folder and what is
 missing. The bytes a run needs are measured: twice the largest finished run folder of the same kind beside it
 (a run in progress holds its frames and two checkpoints at once), or, before any run has finished there,
-``BYTES_PER_CLUMP`` x clumps (a paper run: 627 clumps, 5.3 MB finished with a 5-s window, 11 MB at its peak).
+``BYTES_PER_CLUMP`` x clumps.
 """
 from __future__ import annotations
 
@@ -16,7 +16,10 @@ from typing import Iterable
 
 from analysis.errors import InputError
 
-BYTES_PER_CLUMP = 18_000        # a run's peak bytes per clump when none has finished yet (11 MB / 627, rounded up)
+# a run's peak bytes per clump when none has finished yet, measured on the largest finished run folder when this
+# was written (2026-12-18): studies/acerola_ccd/runs/paper_eq7/confirm02r02, 5.3 MB for its 627 clumps with a 5-s
+# window (float32 frames), twice that at its peak: 17 kB a clump, rounded up
+BYTES_PER_CLUMP = 18_000
 MARGIN_BYTES = 8 << 20          # kept free beyond the runs' need: the results, report and figures
 
 

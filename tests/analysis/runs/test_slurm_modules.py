@@ -1,8 +1,14 @@
 """analysis.runs.slurm without a cluster: the parsers of what squeue, scontrol and sacct print, the --array
-spellings, and the status lines a run's folder and its task give (the real cluster: tests/integration/test_slurm.py)."""
+spellings, the status lines a run's folder and its task give, the measured step cost (the real cluster:
+tests/integration/test_slurm.py)."""
+import json
+
+import pytest
+
+from analysis.paths import ROOT
 from analysis.runs import status
 from analysis.runs.batch_runner import RunState
-from analysis.runs.slurm import commands, ledger
+from analysis.runs.slurm import commands, ledger, resources
 from analysis.runs.slurm.status import task_states
 
 
@@ -73,3 +79,12 @@ def test_task_states_take_the_latest_submission_and_ended_jobs(tmp_path, monkeyp
 def test_count_line_names_every_count():
     line = status.count_line({"done": 3, "running": 1, "pending": 2, "failed": 0}, 6, "confirm")
     assert line.startswith("[confirm] ") and line.endswith("runs done 3/6, running 1, pending 2, failed 0")
+
+
+def test_the_step_cost_is_that_of_the_run_it_was_measured_on():
+    """resources.STEP_S_PER_CLUMP is the wall time per step and clump that its comment cites: the committed summary
+    of studies/acerola_ccd/runs/paper/run01 (its wall time, steps and clump count, not a number of the code's)."""
+    s = json.loads((ROOT / "studies" / "acerola_ccd" / "runs" / "paper" / "run01" / "summary.json").read_text())
+    measured = float(s["wall_time_s"]) / int(s["steps"]) / int(s["n_particles"])
+    assert resources.STEP_S_PER_CLUMP == pytest.approx(measured, rel=1e-4)
+    assert s["threads"] == 1 and s["preset"] == "paper"

@@ -36,6 +36,7 @@ help:
 	@echo "make bench                                 speed benchmark (writes bench/speed/results/drum_vs_liggghts.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/speed/results/scaling.json)"
 	@echo "make bench-calibration [SEEDS=1,2,3]       oracle calls to a confirmed set: the loop vs GrainLearning (bench venv)"
+	@echo "make architecture                          the pipeline figure of docs/architecture.md from the code (+ docs/architecture.png)"
 
 # $(call install_missing,PACKAGES): apt-get install those not installed yet
 define install_missing
@@ -64,9 +65,16 @@ test-fast: setup
 lint:
 	$(call install_missing,python3-flake8)
 	$(PYTHON) -m flake8 analysis yade_scripts tests bench studies
-	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$|/runs/.*/cross_section\.png$$' || true); \
+	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$|/runs/.*/cross_section\.png$$|^docs/architecture\.png$$' || true); \
 	  if [ -n "$$media" ]; then echo "lint: derived media tracked in git (rebuilt by a command; see .gitignore):" >&2; \
 	  echo "$$media" | sed 's/^/  /' >&2; exit 1; fi
+
+# make architecture: the pipeline figure of docs/architecture.md, made from the code's imports (a Mermaid block
+# between its markers; tests/analysis/report/test_architecture_figure.py fails when it is stale) and drawn as
+# docs/architecture.png (untracked: rebuilt in seconds)
+.PHONY: architecture
+architecture:
+	$(PYTHON) -m analysis architecture --png docs/architecture.png
 
 # ---- the study ------------------------------------------------------------
 # make ccd [STUDY=...] [PRESET=paper|smoke] [JOBS=2] [THREADS=1] [RUNS=1,5,27]

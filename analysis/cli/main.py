@@ -32,6 +32,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "report": ("analysis.cli.report", "write the study report of a preset (YADE vs the paper's EDEM and Eq. 13)"),
     "inspect": ("analysis.cli.inspect", "a run's animation, flow field and four angle estimators, from its frames"),
     "crosscheck": ("analysis.cli.crosscheck", "the drum in LIGGGHTS (cdt rolling) at chosen design points, measured by the project's code"),
+    "architecture": ("analysis.cli.architecture", "the pipeline figure of docs/architecture.md, from the code's imports"),
 }
 
 

@@ -3,45 +3,36 @@
 analysis/ is layered by pipeline stage, and a module may import only from its own subpackage or from a
 lower layer:
 
-    cli -> runs -> report -> results -> stats | model -> study -> errors, paths
+    cli -> runs | crosscheck -> report -> results -> stats | model -> study -> errors, paths
 
-``stats`` and ``model`` are peers and do not import each other. Nothing in analysis/ imports YADE,
+``runs`` and ``crosscheck`` are peers, as are ``stats`` and ``model``: peers do not import each other. Nothing in analysis/ imports YADE,
 yade_scripts/ or tests/ (it is plain Python; yade_scripts/ runs parts of it inside YADE), and yade_scripts/
-uses only the layers that run inside YADE: model, study, errors and paths.
+uses only the layers that run inside YADE: model, study, errors and paths. The walk is the one that draws
+docs/architecture.md's pipeline figure (analysis.report.architecture_figure).
 """
-import ast
 from pathlib import Path
 
 import pytest
 
 from analysis.paths import ROOT
+from analysis.report.architecture_figure import imported_stage, module_imports, stage_of
 
 LAYERS = {"errors": 0, "paths": 0, "study": 1, "model": 2, "stats": 2, "results": 3, "report": 4,
           "runs": 5, "crosscheck": 5, "cli": 6, "__main__": 7}
 INSIDE_YADE = {"model", "study", "errors", "paths"}
 
 
-def _imports(path: Path) -> set[str]:
-    """Every module name an import statement in ``path`` names, function-local ones included."""
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names}
-    return out
+_imports = module_imports
 
 
 def _layer(module: str) -> str | None:
     """The stage of an ``analysis.<stage>...`` module name; None for anything else."""
-    parts = module.split(".")
-    return parts[1] if parts[0] == "analysis" and len(parts) > 1 and parts[1] in LAYERS else None
+    stage = imported_stage(module)
+    return stage if stage in LAYERS else None
 
 
 def _stage_of(path: Path) -> str:
-    rel = path.relative_to(ROOT / "analysis")
-    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+    return stage_of(path, ROOT)
 
 
 def upward(modules: set[str], stage: str) -> list[str]:

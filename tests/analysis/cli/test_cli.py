@@ -154,3 +154,17 @@ def test_results_csv_with_runs_not_yet_done(tmp_path, capsys):
     # a cell that is text, not empty, is still an error of the file, whatever is excluded
     p.write_text(p.read_text().replace("52.23", "abc"))
     assert_clean_error(inproc(capsys, "fit", "--data", p, "--exclude", "4,9-11"), "'phi'", "abc")
+
+
+def test_architecture_check_and_a_document_without_markers(tmp_path, capsys):
+    """``architecture --check``: 0 for docs/architecture.md as committed (its figure is the code's), 1 and nothing
+    written for a stale one; a document without the markers is one line, exit 2."""
+    assert inproc(capsys, "architecture", "--check").returncode == 0
+    from analysis.report.architecture_figure import BEGIN, END
+    stale = tmp_path / "stale.md"
+    stale.write_text(f"{BEGIN}\nold\n{END}\n")
+    r = inproc(capsys, "architecture", "--check", "--doc", stale)
+    assert r.returncode == 1 and "not the code's" in r.stdout and stale.read_text() == f"{BEGIN}\nold\n{END}\n"
+    bare = tmp_path / "bare.md"
+    bare.write_text("no figure here\n")
+    assert_clean_error(inproc(capsys, "architecture", "--doc", bare), "no pipeline-figure markers")

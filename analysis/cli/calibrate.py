@@ -33,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", type=float, default=None,
                    help="angle to reach [deg] (default: the study's [experiment] dynamic_angle_deg)")
     p.add_argument("--response", default="phi")
-    p.add_argument("--exclude", help="run ids to drop before fitting (e.g. 21 for the paper's Table 2)")
+    p.add_argument("--exclude", help="run ids to drop before fitting (e.g. the paper's removed runs, [paper] removed_runs)")
     p.add_argument("--alpha", type=float, default=0.1, help="elimination threshold on p (default 0.1)")
     p.add_argument("--hierarchical", action="store_true")
     p.add_argument("--region", default="alpha", help="'alpha' (|x|<=alpha, default), 'cube' (|x|<=1) or a number")

@@ -14,7 +14,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", required=True, help="CSV: run, x1..xk (coded), response, optional order")
     p.add_argument("--json", required=True, help="output JSON report")
     p.add_argument("--response", default="phi", help="response column [deg] (default phi)")
-    p.add_argument("--exclude", default="", help="run ids left out, e.g. 21 or 5,21, or * (the inconsistent=1 runs)")
+    p.add_argument("--exclude", default="", help="run ids left out, e.g. 5 or 1,2,5, or * (the inconsistent=1 runs)")
     p.add_argument("--figures", default=None, help="directory for residual plots (PNG)")
     p.add_argument("--alpha", type=float, default=0.05, help="family-wise error rate over all candidates")
     p.add_argument("--mc", type=int, default=4000, help="Monte-Carlo draws calibrating the scan")

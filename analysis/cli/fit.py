@@ -9,7 +9,7 @@ from analysis.report.fit_files import fit_files
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", required=True, help="CSV with columns run, x1..xk and the response")
     p.add_argument("--response", default="phi", help="response column (default phi, deg)")
-    p.add_argument("--exclude", help="run ids to drop, e.g. 21 or 1,2,21; '*' = runs with inconsistent=1")
+    p.add_argument("--exclude", help="run ids to drop, e.g. 5 or 1,2,5; '*' = runs with inconsistent=1")
     p.add_argument("--alpha", type=float, default=0.1, help="elimination threshold on p (default 0.1)")
     p.add_argument("--hierarchical", action="store_true", help="keep main effects of remaining terms")
     p.add_argument("--terms", help="starting terms (comma list, e.g. x1,x2,x1^2,x1:x2); default full quadratic")

@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                                 "screen: <study>/report/model_loop/screen)")
     g = p.add_argument_group("screen")
     g.add_argument("--candidate", action="append", default=[], metavar="PRESET[@RUNS]",
-                   help="a candidate preset, optionally at its own runs (e.g. paper_eq7_jkr@16,12,20,26,27); "
+                   help="a candidate preset, optionally at its own runs (PRESET@R,R,...); "
                         "repeat for several")
     g.add_argument("--baseline", default=None, help="preset the candidates are measured against (default: [screen])")
     g.add_argument("--points", default=None, help="design runs to screen at (default: chosen by [screen]'s rules)")

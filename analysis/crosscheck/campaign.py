@@ -28,7 +28,7 @@ def parse_points(text: str | None, default: list[int]) -> list[int]:
             else:
                 out.append(int(tok))
         except ValueError:
-            raise InputError(f"points: {tok!r} is not a run number or range (e.g. 27,28,21-24)") from None
+            raise InputError(f"points: {tok!r} is not a run number or range (e.g. 1,2,5-8)") from None
     return out
 
 

@@ -9,7 +9,7 @@ from analysis.runs.ccd import ccd
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study", required=True, help="study folder (holds study.toml)")
-    p.add_argument("--preset", default="paper", help="preset name in study.toml [presets.NAME]")
+    p.add_argument("--preset", default=None, help="preset name in study.toml [presets.NAME] (required)")
     p.add_argument("--jobs", type=int, default=2, help="simultaneous YADE jobs (local scheduler)")
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads per job (SLURM: --cpus-per-task)")
     p.add_argument("--runs", default=None, help="only these run ids, e.g. 1,5,27")

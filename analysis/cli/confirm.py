@@ -8,7 +8,7 @@ from analysis.runs.confirm import confirm_command
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study", required=True, help="study folder (holds study.toml)")
-    p.add_argument("--preset", default="paper", help="preset whose finished runs give the surface")
+    p.add_argument("--preset", default=None, help="preset whose finished runs give the surface (required)")
     p.add_argument("--sets", type=int, default=1, help="how many calibrated sets (nearest the centre first)")
     p.add_argument("--replicates", type=int, default=1, help="runs of each set, one seed (fill) each: folders "
                    "confirmKK, confirmKKr02, ... (the report gives their mean and its standard error)")

@@ -9,7 +9,7 @@ from analysis.runs.request import write_request_jobtable
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study", required=True, help="study folder (holds study.toml)")
     p.add_argument("--out", required=True, help="table file to write")
-    p.add_argument("--preset", default="paper", help="preset name written in column 'preset' (default paper)")
+    p.add_argument("--preset", default=None, help="preset name written in column 'preset' (required)")
     p.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS per job (default 1)")
 
 

@@ -15,9 +15,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="compare (default): --before against --after on their runs; screen: --candidate presets "
                         "at the decisive points, then ranked")
     p.add_argument("--study", required=True, help="study folder (holds study.toml)")
-    p.add_argument("--before", default="paper", help="preset of the model as it was")
-    p.add_argument("--after", default="paper_lever", help="preset of the model with the added effect")
-    p.add_argument("--factor", default="x4", help="coded factor on the figure's residual panel")
+    p.add_argument("--before", default=None, help="compare: preset of the model as it was (required)")
+    p.add_argument("--after", default=None, help="compare: preset of the model with the added effect (required)")
+    p.add_argument("--factor", default=None, help="coded factor on the figure's residual panel (default: [screen] "
+                                                  "pair_factor, else the first factor)")
     p.add_argument("--out", default=None, help="output folder (default <study>/report/model_loop/<after>, "
                                                 "screen: <study>/report/model_loop/screen)")
     g = p.add_argument_group("screen")

@@ -315,7 +315,7 @@ def loop_markdown(res: dict, df: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_loop(study_dir: str, before: str = "paper", after: str = "paper_lever", factor: str = "x4",
+def write_loop(study_dir: str, before: str | None, after: str | None, factor: str | None = None,
                out: str | None = None) -> str:
     """``python3 -m analysis loop``: the residual against EDEM and the experiment of ``before`` and ``after``,
     written as ``loop.json``, ``loop.md`` and ``residual.png`` (``factor`` on its residual panel) into ``out``
@@ -324,8 +324,12 @@ def write_loop(study_dir: str, before: str = "paper", after: str = "paper_lever"
     import os
     import time
     from analysis.study.run_files import REPORT_DIGITS, json_safe, write_text_atomic
+    from analysis.study.request import require_preset
     study = load_study(study_dir)
+    before, after = require_preset(study, before, "--before"), require_preset(study, after, "--after")
     keys = study.factor_keys
+    if factor is None:
+        factor = study.screen.get("pair_factor") or keys[0]
     if factor not in keys:
         raise InputError(f"--factor {factor!r}: not a coded factor of {study.path} ({', '.join(keys)})")
     df = residual_frame(study_dir, [before, after])

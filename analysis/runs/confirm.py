@@ -275,6 +275,8 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
 def confirm_command(study_dir: str, preset: str, refine: int | None = None, source: str = "preset", **run) -> int:
     """``python3 -m analysis confirm``: with ``refine`` K, add to the plan a set refined from set K and run nothing
     (:func:`refine_plan`), else run the sets (:func:`run_confirmations` with the keyword arguments ``run``)."""
+    from analysis.study.request import require_preset
+    preset = require_preset(load_study(study_dir), preset)
     if refine is not None:
         refine_plan(study_dir, preset, refine, source=source)
         return 0

@@ -44,7 +44,7 @@ def design_rows(request: Request, threads: int = 1, study_ref: str | None = None
                                               threads=threads, study_ref=ref))
 
 
-def write_request_jobtable(study_dir: str, out: str, preset: str = "paper", threads: int = 1) -> None:
+def write_request_jobtable(study_dir: str, out: str, preset: str | None, threads: int = 1) -> None:
     """``python3 -m analysis jobtable``: the study's CCD as a yade-batch parameter table (design order), checked by
     the strict reader the launcher uses, and the preset.json its jobs read."""
     request = build_request(study_dir, preset)

@@ -88,9 +88,19 @@ class Request:
         return self.design[self.design["run"] == run].iloc[0]
 
 
-def resolve_preset(study: Study, name: str) -> Preset:
-    """The preset ``name`` of ``study`` resolved (analysis.study.presets.preset_settings); InputError if bad."""
-    return Preset.of(name, preset_settings(study, name))
+def resolve_preset(study: Study, name: str | None) -> Preset:
+    """The preset ``name`` of ``study`` resolved (analysis.study.presets.preset_settings); InputError if bad or
+    not given (a study has no default preset: its presets are its own names)."""
+    return Preset.of(name, preset_settings(study, require_preset(study, name)))
+
+
+def require_preset(study: Study, name: str | None, flag: str = "--preset") -> str:
+    """``name``, or a one-line InputError naming the study's presets when none was given."""
+    if not name:
+        raise InputError(f"{flag}: give one of the presets of {study.path} "
+                         f"({', '.join(sorted(study.presets)) or 'none'})"
+                         + (" (make: PRESET=<name>)" if flag == "--preset" else ""))
+    return name
 
 
 def check_runs(design: pd.DataFrame, runs: list[int] | None) -> tuple[int, ...]:

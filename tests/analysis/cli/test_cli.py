@@ -105,7 +105,7 @@ def test_fit_bad_inputs(tmp_path, capsys):
     assert_clean_error(inproc(capsys, "fit", "--data", write_csv(tmp_path, dup)), "duplicate run id 1")
     assert_clean_error(inproc(capsys, "fit", "--data", T2, "--terms", "x1,x9"), "x9")
     assert_clean_error(inproc(capsys, "calibrate", "--data", T2, "--region", "ball"), "region")
-    assert_clean_error(inproc(capsys, "jobtable", "--study", STUDY, "--out", tmp_path / "t", "--threads", "0"),
+    assert_clean_error(inproc(capsys, "jobtable", "--study", STUDY, "--out", tmp_path / "t", "--preset", "paper", "--threads", "0"),
                        "threads")
 
 

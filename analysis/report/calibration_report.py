@@ -7,6 +7,7 @@ surrogate's target contour, the regime boundary and every run over the two free 
 from __future__ import annotations
 
 import math
+import statistics
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -34,6 +35,12 @@ def markdown(rec: dict, names: dict[str, str], units: dict[str, str] | None = No
              f"replicate's wall layer turning at >= {std['wall_min']:g} of the drum's; proposals where the surrogate "
              f"gives P(wall ratio >= {std['wall_min']:g}) >= {std['p_min']:g}. Stopped: **{rec['stopped']}** after "
              f"{rec['new_evaluations']} new run(s) in {len(rec['rounds'])} round(s).", ""]
+    cost = rec.get("cost")
+    if cost and cost["runs"]:
+        mins = sorted(cost["minutes"].values())
+        lines += [f"Cost so far: {cost['runs']} finished calibration run(s), **{cost['core_hours']:.1f} core-hours** "
+                  f"({mins[0]:.0f}-{mins[-1]:.0f} min a run, median {statistics.median(mins):.0f}; wall time x threads "
+                  "from each run's summary).", ""]
     conf = rec.get("confirmed") or []
     lines += [f"### Confirmed sets: {len(conf)} of {len(rec['slots'])}", ""]
     if conf:

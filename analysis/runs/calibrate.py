@@ -195,12 +195,26 @@ def _kind(name: str) -> str:
     return "ccd"
 
 
+def campaign_cost(runs_dir: Path, names: list[str]) -> dict:
+    """The calibration runs' cost from their summaries: finished runs, core-hours (wall time x threads) and the
+    minutes of each (a run without a valid summary, failed or not run, counts in neither)."""
+    minutes, core_h = {}, 0.0
+    for n in names:
+        s = run_files.read_summary(str(runs_dir / n))
+        if s is None or not isinstance(s.get("wall_time_s"), (int, float)):
+            continue
+        minutes[n] = round(float(s["wall_time_s"]) / 60.0, 1)
+        core_h += float(s["wall_time_s"]) * int(s.get("threads") or 1) / 3600.0
+    return {"runs": len(minutes), "core_hours": round(core_h, 2), "minutes": minutes}
+
+
 def write_outputs(study: Study, cal: Calibrator, stop: str, rep: Path, runs_dir: Path, check: dict | None) -> dict:
     """report/<preset>/calibration.{json,md,png}: the record, its page and the family's map."""
     from analysis.report import calibration_report as cr
     root = _repo_root(study)
     result = result_record(study, cal, stop, run_paths=lambda n: str((runs_dir / n).resolve().relative_to(root)),
                            check=check)
+    result["cost"] = campaign_cost(runs_dir, [p["name"] for r in cal.rounds for p in r["proposals"]])
     rep.mkdir(parents=True, exist_ok=True)
     run_files.write_text_atomic(str(rep / "calibration.json"), run_files.report_json(result))
     names = {f.key: f.name for f in study.factors}

@@ -26,8 +26,12 @@ def test_rounds_run_through_the_launcher_and_resume(tmp_path, monkeypatch, capsy
     assert outcome["calib02"]["flags"][0].startswith("failed")                       # ... and the loop went on
     result = json.loads((d / "report" / PRESET / "calibration.json").read_text())
     assert result["stopped"] == "budget" and result["new_evaluations"] == 4
+    # the cost counts the finished runs only (calib02 failed), from their summaries' wall time
+    assert result["cost"]["runs"] == 3 and sorted(result["cost"]["minutes"]) == ["calib01", "calib03", "calib04"]
+    assert result["cost"]["minutes"]["calib01"] == round(1.0 / 60, 1)
     page = (d / "report" / PRESET / "calibration.md").read_text()
     assert "### Rounds" in page and "calib01" in page and "failed" in page       # each round, its failure too
+    assert "Cost so far: 3 finished calibration run(s)" in page
     assert (d / "report" / PRESET / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     stamp = (runs / "calib01" / "summary.json").stat().st_mtime_ns
     # a later call with a larger budget reuses everything and goes on from round 3

@@ -14,7 +14,9 @@ One round:
    *confirmed* when its replicates meet the standard (mean within ``tol`` of the target, SE of the mean <= ``se_max``
    judged by the larger of the spread's and the runs' own, no flag, every wall ratio >= ``wall_min``); *rejected*
    (a new point is taken on the refitted arc) when a replicate slips or is flagged or fails, or the mean is off the
-   target by more than ``tol`` + 2 SE; otherwise it gets another replicate;
+   target by more than ``tol`` + 2 SE; otherwise it gets another replicate, where it is if its runs' mean is
+   within ``tol`` of the target, else (the refitted surrogate putting it more than ``move_tol`` off, or, after a
+   single run, the slot's place on the refitted arc having moved) at a new point;
 4. the batch: one run for each slot that needs one, spare places to the replicates of the slots nearest done.
 
 It stops when every slot is confirmed ("confirmed") or the budget of new evaluations is spent ("budget"), or when
@@ -305,7 +307,10 @@ class Calibrator:
                 moved = 0.0 if x is None else float(np.linalg.norm(x - np.asarray(s.point)))
                 off = abs(m - self.std.target) > self.std.move_tol and moved > MIN_MOVE
                 follow = ps.n <= 1 and moved > FOLLOW_ARC        # one run so far: it was exploration, follow the arc
-                if off or follow:
+                # a point whose own runs already stand within tol of the target is replicated where it is: moving
+                # it for a surrogate's 0.25 deg, or because the arc's ends moved, spends its runs on noise
+                held = ps.n >= 1 and abs(ps.mean - self.std.target) <= self.std.tol
+                if (off or follow) and not held:
                     if ps.n:
                         s.history.append({"x": list(map(float, s.point)), "verdict": "moved", **asdict(ps)})
                     why = ("new point on the predicted target set (the last was never run)" if not ps.n else

@@ -33,6 +33,10 @@ def test_three_sets_confirmed_against_the_truth(tmp_path, name, curvature, mu_s0
         assert abs(oracles.true_angle(p, curvature) - 52.6) <= 0.5, p
         assert oracles.true_wall(p, mu_s0) >= 0.8, p
     assert mus[-1] - mus[0] > 0.2                       # spread along the set, not three copies of one point
+    for s in res["slots"]:                              # a point whose runs stood within tol was never moved
+        for h in s["history"]:
+            if h["verdict"] == "moved":
+                assert abs(h["mean"] - 52.6) > 0.5, h
     on_disk = json.loads((tmp_path / "calibration.json").read_text())
     assert on_disk["oracle_calls"] == res["oracle_calls"] >= 28 + 9
     assert on_disk["oracle_calls"] == 28 + on_disk["new_evaluations"]

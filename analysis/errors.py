@@ -8,3 +8,11 @@ exits with status 2, without a traceback.
 
 class InputError(ValueError):
     """Bad input from a user: a study file, a job table, a data CSV, a CLI flag."""
+
+
+def require_counts(**counts: object) -> None:
+    """Each CLI count (``jobs=2, threads=1``: reported as ``--jobs``, ``--threads``) must be an integer >= 1;
+    the first that is not raises one InputError line."""
+    for name, v in counts.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"--{name} {v!r}: must be an integer >= 1")

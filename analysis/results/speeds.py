@@ -36,7 +36,8 @@ def run_id(k: int, r: int = 1, j: int = 0) -> int:
     return RUN_BASE + 10 * j + k + REPLICATE_RUN_STEP * (r - 1)
 
 
-def _section(study: Study) -> dict:
+def speeds_section(study: Study) -> dict:
+    """The study's [speeds] table (base preset, presets at other speeds, replicates); one line when it is missing."""
     if not study.speeds:
         raise InputError(f"{study.path}: no [speeds] section (base preset and the presets at other speeds)")
     return study.speeds
@@ -50,7 +51,7 @@ def speed_of(study: Study, preset: str) -> float:
 def family_sets(study: Study) -> list[dict]:
     """The confirmed sets of the base preset's calibration (report/<base>/calibration.json): slot, params, mean,
     SE, wall ratio. InputError when the calibration has confirmed none yet."""
-    base = _section(study)["base"]
+    base = speeds_section(study)["base"]
     path = study.directory / "report" / base / "calibration.json"
     try:
         rec = json.loads(path.read_text(encoding="utf-8"))
@@ -91,7 +92,7 @@ def _spread(points: list[dict]) -> dict | None:
 
 def speeds_record(study: Study) -> dict:
     """The family at every speed: the base (from the calibration) and each [speeds] preset (from its runs)."""
-    sec = _section(study)
+    sec = speeds_section(study)
     sets = family_sets(study)
     base_rpm = speed_of(study, sec["base"])
     by_speed = [{"preset": sec["base"], "rpm": base_rpm, "source": "calibration",

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from analysis.errors import InputError
+from analysis.errors import InputError, require_counts
 from analysis.paths import LAUNCHER
 from analysis.runs.request import build_request, start_campaign
 from analysis.results.evaluations import evaluation_of_folder, finished_evaluations, finite, physical
@@ -294,9 +294,7 @@ def _resumed(study: Study, runs_dir: Path, space: Space, measure: float
 
 
 def _check_counts(batch: int, threads: int, budget: int) -> None:
-    for flag, v in (("--batch", batch), ("--threads", threads)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    require_counts(batch=batch, threads=threads)
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise InputError(f"--budget {budget!r}: must be an integer >= 0")
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.errors import InputError
+from analysis.errors import InputError, require_counts
 from analysis.paths import LAUNCHER
 from analysis.runs.slurm.scripts import partition_and_account
 from analysis.runs.slurm.submit import submit
@@ -210,9 +210,7 @@ def run_confirmations(study_dir: str, preset: str, n_sets: int = 1, jobs: int = 
     the SLURM collect job runs). ``measure_time`` [simulated s]: each run's measuring window (0: the preset's;
     None: the plan's), fixed in the plan. ``launcher``: the local job executable (tests pass a stand-in)."""
     out = sys.stdout if out is None else out
-    for flag, v in (("--sets", n_sets), ("--jobs", jobs), ("--threads", threads), ("--replicates", replicates)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    require_counts(sets=n_sets, jobs=jobs, threads=threads, replicates=replicates)
     if scheduler not in ("local", "slurm"):
         raise InputError(f"--scheduler {scheduler!r}: unknown scheduler (allowed: local, slurm)")
     if scheduler != "slurm" and (dry_run or wait or partition or account):

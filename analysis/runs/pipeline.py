@@ -20,7 +20,7 @@ import re
 import sys
 import time
 
-from analysis.errors import InputError
+from analysis.errors import InputError, require_counts
 from analysis.paths import ROOT
 from analysis.study.preflight import preflight
 from analysis.runs.batch_runner import PipelineLock, RunState, folder_states, run_batch, stop_leftover_jobs
@@ -48,9 +48,7 @@ def _check_shell_safe(what: str, path: str) -> None:
 def check_options(jobs: int, threads: int, study_dir: str) -> None:
     """Validate the run-time options of a pipeline before anything starts (the request itself is checked by
     analysis.runs.request.build_request)."""
-    for flag, v in (("--jobs", jobs), ("--threads", threads)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    require_counts(jobs=jobs, threads=threads)
     for what, path in (("--study", study_dir), ("project folder", str(ROOT))):
         _check_shell_safe(what, path)
 

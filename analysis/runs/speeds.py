@@ -17,22 +17,22 @@ import sys
 import time
 from pathlib import Path
 
-from analysis.errors import InputError
+from analysis.errors import require_counts
 from analysis.paths import LAUNCHER
 from analysis.report import speeds_report
 from analysis.results import speeds
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.runs.request import build_request, start_campaign
 from analysis.study import run_files
-from analysis.study.definition import load_study
+from analysis.study.definition import load_study, Study
 from analysis.study.jobtable import named_run_row
 from analysis.study.preflight import preflight
 
 
-def plan(study_dir: str, threads: int = 1) -> tuple[list, list[dict], list[tuple[int, str, str]]]:
+def plan(study: Study, threads: int = 1) -> tuple[list, list[dict], list[tuple[int, str, str]]]:
     """(requests, job rows, (run id, folder, preset) of every run), set by set, then replicate, then speed."""
-    study = load_study(study_dir)
-    sec = speeds._section(study)
+    study_dir = str(study.directory)
+    sec = speeds.speeds_section(study)
     sets = speeds.family_sets(study)
     measure = float(study.calibration.get("measure_time", 0.0)) if study.calibration else 0.0
     reqs = [build_request(study_dir, p) for p in sec["presets"]]
@@ -62,9 +62,8 @@ def _file_logs(base_logs: Path, runs: list[tuple[int, str, str]]) -> None:
             shutil.move(str(src), str(dst))
 
 
-def write_report(study_dir: str, command: str) -> Path:
+def write_report(study: Study, command: str) -> Path:
     """report/<base>/speeds.{json,md,png} from the calibration and the runs that exist; the page's path."""
-    study = load_study(study_dir)
     rec = {"made": time.strftime("%Y-%m-%d %H:%M %Z"), **speeds.speeds_record(study)}
     rep = study.directory / "report" / rec["base"]
     rep.mkdir(parents=True, exist_ok=True)
@@ -80,11 +79,9 @@ def run_speeds(study_dir: str, jobs: int = 2, threads: int = 1, poll_s: float = 
                out=None, launcher=LAUNCHER) -> int:
     """Run what is missing (unless ``no_run``), then the report; 0 when every run ended well, 1 otherwise."""
     out = sys.stdout if out is None else out
-    for flag, v in (("--jobs", jobs), ("--threads", threads)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise InputError(f"{flag} {v!r}: must be an integer >= 1")
+    require_counts(jobs=jobs, threads=threads)
     study = load_study(study_dir)
-    reqs, rows, runs = plan(study_dir, threads)
+    reqs, rows, runs = plan(study, threads)
     base_dir = study.directory / "runs" / study.speeds["base"]
     folders = [(r, f) for r, f, _ in runs]
     todo = [row for row, (_, f) in zip(rows, folders) if not run_files.is_complete(f)]
@@ -121,6 +118,6 @@ def run_speeds(study_dir: str, jobs: int = 2, threads: int = 1, poll_s: float = 
             failed.append(f"{preset}/{os.path.basename(folder)}")
     for f in failed:
         print(f"[speeds] {f} FAILED or missing: see its logs/ folder", file=out, flush=True)
-    page = write_report(study_dir, "make speeds")
+    page = write_report(study, "make speeds")
     print(f"[speeds] report: {page}", file=out, flush=True)
     return 1 if failed else 0

@@ -15,7 +15,10 @@ export PYTHONPATH := $(CURDIR):$(YADE_PY)
 DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplotlib python3-pytest python3-scipy python3-pil \
 	python3-sklearn iproute2
 # ... and what only the tests need: a real single-node SLURM for tests/integration/test_slurm.py
-TEST_PKGS := slurm-wlm munge python3-vtk9 ffmpeg liggghts
+TEST_PKGS := slurm-wlm munge python3-vtk9 ffmpeg liggghts python3-pytest-xdist
+# make test: one pytest worker a core (Debian's pytest-xdist), each test file on one worker (module fixtures such as
+# the private SLURM cluster start once); TEST_JOBS=1 for one worker
+TEST_JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 .PHONY: setup setup-test test test-fast lint ccd ccd-dry ccd-status bench bench-scaling help
 help:
@@ -57,7 +60,7 @@ setup-test:
 	$(call install_missing,$(DEB_PKGS) $(TEST_PKGS))
 
 test: setup-test
-	$(PYTHON) -m pytest -q --durations=12 tests
+	$(PYTHON) -m pytest -q -n $(TEST_JOBS) --dist loadfile --durations=12 tests
 
 test-fast: setup
 	$(PYTHON) -m pytest -q -m analysis

@@ -42,7 +42,7 @@ def markdown(rec: dict, names: list[str], command: str) -> str:
                                         for s in rec["sets"]]) + [""]
     lines += ["## Angle at each speed", ""]
     header = ["set"] + [f"{s['rpm']:g} rpm (`{s['preset']}`)" for s in speeds]
-    rows = [[str(k + 1)] + [_cell(s["points"][k]) for s in speeds] for k in range(len(rec["sets"]))]
+    rows = [[str(rec["sets"][k]["set"])] + [_cell(s["points"][k]) for s in speeds] for k in range(len(rec["sets"]))]
     sp = ["spread (max - min)"] + [("-" if s["spread"] is None else
                                     f"{s['spread']['spread_deg']:.2f} +- {s['spread']['se_deg']:.2f} "
                                     f"(z {s['spread']['z']:.1f}; set {s['spread']['high_set']} - set "
@@ -72,7 +72,7 @@ def figure(rec: dict, path: str | Path, names: list[str]) -> str:
         pts = [(s["rpm"], s["points"][k]) for s in speeds if "mean_deg" in s["points"][k]]
         dx = (k - (n - 1) / 2) * 0.35
         ax.errorbar([r + dx for r, _ in pts], [p["mean_deg"] for _, p in pts], yerr=[p["se_deg"] for _, p in pts],
-                    fmt="o-", capsize=3, label=f"set {k + 1}: " + ", ".join(
+                    fmt="o-", capsize=3, label=f"set {rec['sets'][k]['set']}: " + ", ".join(
                         f"{n} {rec['sets'][k]['params'][n]:.3g}" for n in names))
     base = next(s for s in speeds if s["source"] == "calibration")
     ax.plot([base["rpm"]], [rec["target_deg"]], "k*", ms=12, label=f"experiment {rec['target_deg']:g} deg")

@@ -38,10 +38,11 @@ def plan(study: Study, threads: int = 1) -> tuple[list, list[dict], list[tuple[i
     reqs = [build_request(study_dir, p) for p in sec["presets"]]
     rows, runs = [], []
     ref = os.path.relpath(study_dir)
-    for k, s in enumerate(sets, start=1):
+    for k, s in ((speeds.set_number(s, i), s) for i, s in enumerate(sets, start=1)):
         for r in range(1, sec["replicates"] + 1):
             for j, req in enumerate(reqs):
                 name = speeds.run_name(k, r)
+                speeds.check_params(study.directory / "runs" / req.preset.name / name, s["params"])
                 row = named_run_row(study, name, speeds.run_id(k, r, j), s["params"], ref, req.preset, threads,
                                     measure)
                 row["description"] = f"{req.preset.name}.{name}"      # the batch's log name, unique over speeds

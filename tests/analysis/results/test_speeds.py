@@ -1,6 +1,7 @@
 """make speeds' record and page (analysis.results.speeds, analysis.report.speeds_report) on a study copy with a
 given calibration record and run folders of known angles: the spread per speed, the speed that tells the sets
 apart, pending and failed runs, and a missing or empty calibration."""
+import json
 import math
 
 import pytest
@@ -76,3 +77,36 @@ def test_no_confirmed_set_or_no_calibration_is_one_line(tmp_path):
     write_family(d, n_confirmed=0)
     with pytest.raises(InputError, match="has confirmed no set yet"):
         speeds.speeds_record(load_study(d))
+
+
+def _keep_slots(d, slots):
+    """The calibration record with only the given slots confirmed (make calibrate confirms them in any order)."""
+    path = d / "report" / "paper_eq7" / "calibration.json"
+    rec = json.loads(path.read_text())
+    rec["confirmed"] = [c for c in rec["confirmed"] if c["slot"] in slots]
+    path.write_text(json.dumps(rec))
+
+
+def test_a_set_keeps_its_slots_runs_while_more_sets_are_confirmed(study):
+    _keep_slots(study, {2})                                   # slot 2 confirmed first
+    _run(study, "paper_eq7_10rpm", 2, 51.0, 0.5)              # its run: family02, slot 2's parameters
+    rec = speeds.speeds_record(load_study(study))
+    assert [s["set"] for s in rec["sets"]] == [2]
+    assert rec["by_speed"][0]["points"][0]["mean_deg"] == pytest.approx(51.0)
+    write_family(study)                                       # then slots 1 and 3 too
+    rec = speeds.speeds_record(load_study(study))
+    ten = rec["by_speed"][0]
+    assert [s["set"] for s in rec["sets"]] == [1, 2, 3]
+    assert [p["n_done"] for p in ten["points"]] == [0, 1, 0]  # slot 2's run is still slot 2's, not set 1's
+    assert ten["points"][1]["mean_deg"] == pytest.approx(51.0)
+    page = speeds_report.markdown(run_files.json_safe(rec), ["static_friction", "rolling_friction"], "make speeds")
+    assert any(ln.startswith("| 2 |") and "51.00 +- 0.50" in ln for ln in page.splitlines())
+
+
+def test_a_finished_run_of_other_parameters_is_one_line_not_a_result(study):
+    out = study / "runs" / "paper_eq7_10rpm" / speeds.run_name(1)
+    out.mkdir(parents=True)
+    s = fake_summary(speeds.run_id(1, 1, 0), {**CENTRE, **FAMILY[1]}, 51.0, 1.5, "ok", preset="paper_eq7_10rpm")
+    run_files.write_summary(str(out), s)                      # family01 made with slot 2's mu_s and mu_r
+    with pytest.raises(InputError, match=r"family01: made for static_friction 0\.67, not its set's 0\.44"):
+        speeds.speeds_record(load_study(study))

@@ -42,12 +42,23 @@ def markdown(rec: dict, command: str) -> str:
                      f"{_f(pt['change_se'], '.2f')})",
                      f"{_f(pr['rmse_now'], '.2f')} -> **{_f(pr['rmse'], '.2f')}** +- {_f(pr['rmse_se'], '.2f')}",
                      _f(c["cost_core_h"], ".2f"), _f(c["cost_over_baseline"], ".2f")])
-    lines += ["## Ranking", "", "Level = mean change at the candidate's points. RMSE at the points = against EDEM, "
+    lines += ["## Ranking", "", "Level = mean change at the candidate's points whose bed turns (no YADE flag) in "
+              "both variants; a bed that crosses the slip boundary is listed below the table, not averaged in. "
+              "RMSE at the points = against EDEM, "
               "on the points consistent in both codes and both variants. Predicted = the consistent-run RMSE of "
               "the full design, with the measured change where the candidate ran and its level elsewhere (SE: "
               "every measured angle redrawn within its SE).", ""]
     lines += md_table(["candidate", "points", "level (deg)", "RMSE at the points", "predicted consistent-run RMSE",
                        "cost (core-h)", "cost / baseline's"], rows) + [""]
+    for c in rec["candidates"]:
+        if not c["pending"] and c.get("regime_changes"):
+            moved = [q for q in c["per_point"] if q["run"] in c["regime_changes"]]
+            lines += [f"`{c['preset']}` moves run(s) across the slip boundary: " + "; ".join(
+                f"run {q['run']} from {'slipping' if q['flag_before'] else 'turning'} at {q['baseline_deg']:.2f} to "
+                f"{'slipping' if q['flag_after'] else 'turning'} at {q['candidate_deg']:.2f} deg (residual "
+                f"{_f(q['residual_before'])} -> {_f(q['residual_after'])})" for q in moved)
+                + ". The prediction keeps the baseline's consistent runs; such beds would join them in a full "
+                "design.", ""]
     rec_ = rec.get("recommendation")
     if rec_:
         verdict = ("**run the full design with it**" if rec_["full_design"] else

@@ -4,7 +4,9 @@ against the baseline preset, before any full design is spent on them. No YADE im
 Residual = YADE phi - EDEM phi of the same design run (Table 2), as in analysis.results.residual_loop. A
 candidate's change at a point is its angle minus the baseline's at the same run (same seed), with the SE of
 the two runs' means combined. What the screen cannot measure it does not guess: the change at the runs it
-did not simulate is taken as the candidate's level (its mean change at its points), and the consistent-run
+did not simulate is taken as the candidate's level (its mean change at its points where the bed turns in both
+variants: a bed the candidate moves across the slip boundary changes by far more than the turning beds the level
+stands for, and is reported on its own, not averaged in), and the consistent-run
 RMSE the full design would give is predicted from that; the prediction's SE comes from redrawing every
 measured angle within its SE.
 """
@@ -120,7 +122,10 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
     ch = np.array([q["change"] for q in pts])
     ch_se = np.array([q["change_se"] for q in pts])
     out["per_point"] = pts
-    out["level"] = {"mean": float(ch.mean()), "se": float(np.sqrt(np.sum(ch_se ** 2)) / len(ch))}
+    lv = _level_points(pts)
+    out["level"] = {"mean": float(ch[lv].mean()), "se": float(np.sqrt(np.sum(ch_se[lv] ** 2)) / len(lv)),
+                    "runs": [pts[i]["run"] for i in lv]}
+    out["regime_changes"] = [q["run"] for q in pts if q["flag_before"] != q["flag_after"]]
     # at the points consistent in EDEM and in both variants: RMSE before/after, redrawn within the runs' SEs
     ok = [i for i, q in enumerate(pts) if not (q["flag_before"] or q["flag_after"] or q["edem_flag"])]
     before = np.array([pts[i]["residual_before"] for i in ok])
@@ -140,10 +145,17 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
     return out
 
 
+def _level_points(pts: list[dict]) -> list[int]:
+    """Indices of the points that set a candidate's level: those whose bed turns (no YADE flag) in both variants;
+    all of them when there is none."""
+    same = [i for i, q in enumerate(pts) if not (q["flag_before"] or q["flag_after"])]
+    return same or list(range(len(pts)))
+
+
 def predict_consistent_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], rng: np.random.Generator) -> dict:
     """The baseline's RMSE against EDEM on its consistent runs (EDEM's and its own), and what it would be
-    with the candidate: the measured change where the candidate ran, its level (mean change at its points)
-    elsewhere. SE from redrawing every measured angle within its SE (the level with them)."""
+    with the candidate: the measured change where the candidate ran, its level (mean change at its points whose
+    bed turns in both variants) elsewhere. SE from redrawing every measured angle within its SE (the level with them)."""
     d = df[_consistent(df, baseline) & np.isfinite(df[f"res_{baseline}"])]
     res = d[f"res_{baseline}"].to_numpy(float)
     runs = d["run"].to_numpy(int)
@@ -151,13 +163,14 @@ def predict_consistent_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], rn
     ch_se = np.array([q["change_se"] for q in pts])
     where = {q["run"]: k for k, q in enumerate(pts)}
     draws = ch + rng.standard_normal((DRAWS, len(pts))) * ch_se          # (draws, points)
-    level = draws.mean(axis=1)
+    lv = _level_points(pts)
+    level = draws[:, lv].mean(axis=1)
     shift = np.repeat(level[:, None], len(runs), axis=1)
     for j, r in enumerate(runs):
         if int(r) in where:
             shift[:, j] = draws[:, where[int(r)]]
     pred = np.sqrt(np.mean((res + shift) ** 2, axis=1))
-    point = np.array([ch[where[int(r)]] if int(r) in where else ch.mean() for r in runs])
+    point = np.array([ch[where[int(r)]] if int(r) in where else ch[lv].mean() for r in runs])
     now = _rmse(res)
     value = _rmse(res + point)
     return {"runs": [int(r) for r in runs], "rmse_now": now, "rmse": value, "rmse_se": float(pred.std(ddof=1)),

@@ -13,6 +13,7 @@ import pytest
 
 from analysis.cli.main import main
 from analysis.errors import InputError
+from analysis.report import screen_report
 from analysis.results import screen as sc
 from analysis.runs import screen as runs_screen
 from tests.synthetic.fake_runs import T2, make_study, write_fake_run
@@ -65,17 +66,19 @@ def test_the_known_winner_ranks_first_with_the_worked_out_numbers(study):
     se = math.hypot(SD / 3, SD / 3)
     assert [q["change"] for q in win["per_point"]] == pytest.approx([WIN_CHANGE[r] for r in POINTS])
     assert all(q["change_se"] == pytest.approx(se) for q in win["per_point"])
-    assert win["level"]["mean"] == pytest.approx(-3.0) and win["level"]["se"] == pytest.approx(se / math.sqrt(6))
+    # the level from the five points whose bed turns in both (14 slips in both): (-8 - 7 - 3 - 3 - 3) / 5
+    assert win["level"]["runs"] == [16, 22, 23, 24, 27] and win["regime_changes"] == []
+    assert win["level"]["mean"] == pytest.approx(-4.8) and win["level"]["se"] == pytest.approx(se / math.sqrt(5))
     # at the consistent points (14 is flagged): before sqrt((100+81+3*9)/5), after sqrt((4+4)/5)
     assert win["points_rmse"]["runs"] == [16, 22, 23, 24, 27]
     assert win["points_rmse"]["before"] == pytest.approx(math.sqrt(208 / 5))
     assert win["points_rmse"]["after"] == pytest.approx(math.sqrt(8 / 5))
     # the full design's 20 consistent runs: 18 at +3, 16 at +10, 22 at +9; the winner leaves 16 and 22 at +2,
-    # its measured 23, 24, 27 at 0 and the 15 unmeasured at 3 + level (-3) = 0
+    # its measured 23, 24, 27 at 0 and the 15 unmeasured at 3 + level (-4.8) = -1.8
     p = win["predicted"]
     assert len(p["runs"]) == 20
     assert p["rmse_now"] == pytest.approx(math.sqrt((18 * 9 + 100 + 81) / 20))
-    assert p["rmse"] == pytest.approx(math.sqrt(8 / 20))
+    assert p["rmse"] == pytest.approx(math.sqrt((8 + 15 * 1.8 ** 2) / 20))
     assert 0 < p["rmse_se"] < 0.5
     assert flat["predicted"]["rmse"] == pytest.approx(math.sqrt((18 * 3.2 ** 2 + 10.2 ** 2 + 9.2 ** 2) / 20))
     r = rec["recommendation"]
@@ -141,3 +144,22 @@ def test_the_acerola_screen_rules_pick_the_issues_points():
     assert base == "paper_eq7" and runs[:5] == [16, 22, 23, 24, 27]
     design = pd.read_csv("studies/acerola_ccd/table2.csv")
     assert float(design.set_index("run").at[runs[5], "x3"]) == -1.0      # mu_s 0.2
+
+
+def test_a_bed_the_candidate_moves_out_of_the_slip_sets_no_level(study):
+    """Run 14 slips in the baseline (37 deg) and turns with the candidate (+16 deg): the level, and so the
+    prediction at the unmeasured runs, comes from the turning beds alone, and 14 is named a regime change."""
+    change = {16: +2.0, 22: -2.0, 23: +1.0, 24: 0.0, 27: +1.0, 14: +16.0}
+    for r in T2.itertuples():
+        if r.run in POINTS:
+            phi = r.phi + baseline_residual(r.run, r.inconsistent) + change[r.run]
+            write_fake_run(study, r.run, phi, SD, "ok", [], preset=WIN)    # every bed turns
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(POINTS))], 1.0)
+    win = rec["candidates"][0]
+    assert win["regime_changes"] == [14] and win["level"]["runs"] == [16, 22, 23, 24, 27]
+    assert win["level"]["mean"] == pytest.approx(0.4)                        # (2 - 2 + 1 + 0 + 1) / 5, not 3.0
+    # 16 at 12, 22 at 7, 23 at 4, 24 at 3, 27 at 4, the 15 unmeasured at 3 + 0.4
+    want = math.sqrt((144 + 49 + 16 + 9 + 16 + 15 * 3.4 ** 2) / 20)
+    assert win["predicted"]["rmse"] == pytest.approx(want)
+    page = screen_report.markdown(rec, "make screen")
+    assert "run 14 from slipping at" in page and "to turning at" in page

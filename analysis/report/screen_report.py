@@ -33,38 +33,52 @@ def markdown(rec: dict, command: str) -> str:
     for c in rec["candidates"]:
         if c["pending"]:
             rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])), "pending: runs "
-                         + ", ".join(map(str, c["pending"])), "", "", "", ""])
+                         + ", ".join(map(str, c["pending"])), "", "", "", "", ""])
             continue
-        pr, pt = c["predicted"], c["points_rmse"]
+        pr, pa, pt = c["predicted"], c["predicted_all"], c["points_rmse"]
         rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])),
                      f"{_f(c['level']['mean'])} +- {_f(c['level']['se'], '.2f')}",
                      f"{_f(pt['before'], '.2f')} -> {_f(pt['after'], '.2f')} ({_f(pt['change'])} +- "
                      f"{_f(pt['change_se'], '.2f')})",
                      f"{_f(pr['rmse_now'], '.2f')} -> **{_f(pr['rmse'], '.2f')}** +- {_f(pr['rmse_se'], '.2f')}",
+                     f"{_f(pa['rmse_now'], '.2f')} -> **{_f(pa['rmse'], '.2f')}** +- {_f(pa['rmse_se'], '.2f')}",
                      _f(c["cost_core_h"], ".2f"), _f(c["cost_over_baseline"], ".2f")])
     lines += ["## Ranking", "", "Level = mean change at the candidate's points whose bed turns (no YADE flag) in "
               "both variants; a bed that crosses the slip boundary is listed below the table, not averaged in. "
               "RMSE at the points = against EDEM, "
-              "on the points consistent in both codes and both variants. Predicted = the consistent-run RMSE of "
-              "the full design, with the measured change where the candidate ran and its level elsewhere (SE: "
-              "every measured angle redrawn within its SE).", ""]
+              "on the points consistent in both codes and both variants. Predicted = the RMSE of the full design, "
+              "with the measured change where the candidate ran, its level at the turning beds it did not run, "
+              "and no change at the slipping beds it did not run (SE: every measured change redrawn within its "
+              "SE); consistent-run = on the runs consistent in EDEM and in the model (a bed the candidate makes "
+              "turn joins them), all-run = on every run but the paper's removed ones, flags ignored (it counts "
+              "the slipping beds' misses).", ""]
     lines += md_table(["candidate", "points", "level (deg)", "RMSE at the points", "predicted consistent-run RMSE",
-                       "cost (core-h)", "cost / baseline's"], rows) + [""]
+                       "predicted all-run RMSE", "cost (core-h)", "cost / baseline's"], rows) + [""]
     for c in rec["candidates"]:
         if not c["pending"] and c.get("regime_changes"):
             moved = [q for q in c["per_point"] if q["run"] in c["regime_changes"]]
             lines += [f"`{c['preset']}` moves run(s) across the slip boundary: " + "; ".join(
                 f"run {q['run']} from {'slipping' if q['flag_before'] else 'turning'} at {q['baseline_deg']:.2f} to "
                 f"{'slipping' if q['flag_after'] else 'turning'} at {q['candidate_deg']:.2f} deg (residual "
-                f"{_f(q['residual_before'])} -> {_f(q['residual_after'])})" for q in moved)
-                + ". The prediction keeps the baseline's consistent runs; such beds would join them in a full "
-                "design.", ""]
+                f"{_f(q['residual_before'])} -> {_f(q['residual_after'])})" for q in moved) + "."]
+            pr, pa = c["predicted"], c["predicted_all"]
+            if pr.get("joined") or pr.get("left"):
+                lines += [f"Its consistent runs: {', '.join(map(str, pr['joined'])) or 'none'} joined, "
+                          f"{', '.join(map(str, pr['left'])) or 'none'} left."]
+            lines += [""]
+    for c in rec["candidates"]:
+        if not c["pending"] and c["predicted_all"].get("unmeasured_slipping"):
+            lines += [f"`{c['preset']}` has not run the slipping bed(s) "
+                      f"{', '.join(map(str, c['predicted_all']['unmeasured_slipping']))}: the all-run prediction "
+                      "keeps the baseline's miss there.", ""]
     rec_ = rec.get("recommendation")
     if rec_:
-        verdict = ("**run the full design with it**" if rec_["full_design"] else
-                   f"**no full design**: the gain is below {rec_['min_gain_deg']:g} deg")
+        on = {"consistent": "consistent-run", "all": "all-run"}.get(rec_.get("on"))
+        verdict = (f"**run the full design with it** (the {on} gain reaches {rec_['min_gain_deg']:g} deg)"
+                   if rec_["full_design"] else
+                   f"**no full design**: both gains are below {rec_['min_gain_deg']:g} deg")
         lines += [f"Best: `{rec_['preset']}`, predicted gain {rec_['gain_deg']:+.2f} deg on the consistent-run "
-                  f"RMSE: {verdict}.", ""]
+                  f"RMSE and {_f(rec_.get('gain_all_deg'))} deg on the all-run RMSE: {verdict}.", ""]
     if rec["pending"]:
         lines += [f"Pending (not ranked): {', '.join('`' + p + '`' for p in rec['pending'])}.", ""]
     for c in rec["candidates"]:

@@ -3,12 +3,13 @@ against the baseline preset, before any full design is spent on them. No YADE im
 
 Residual = YADE phi - EDEM phi of the same design run (Table 2), as in analysis.results.residual_loop. A
 candidate's change at a point is its angle minus the baseline's at the same run (same seed), with the SE of
-the two runs' means combined. What the screen cannot measure it does not guess: the change at the runs it
+the two runs' means combined. What the screen cannot measure it does not guess: the change at a turning bed it
 did not simulate is taken as the candidate's level (its mean change at its points where the bed turns in both
 variants: a bed the candidate moves across the slip boundary changes by far more than the turning beds the level
-stands for, and is reported on its own, not averaged in), and the consistent-run
-RMSE the full design would give is predicted from that; the prediction's SE comes from redrawing every
-measured angle within its SE.
+stands for, and is reported on its own, not averaged in); at a slipping bed it did not simulate, no change. From
+that, two RMSEs against EDEM the full design would give are predicted: on the runs consistent in EDEM and the
+model (the loop's metric), and on all runs (the one that sees a slipping bed's miss); their SEs come from
+redrawing every measured change within its SE.
 """
 from __future__ import annotations
 
@@ -95,10 +96,10 @@ def _rmse(x: np.ndarray) -> float:
 
 
 def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: dict[int, float],
-                      base_cost: dict[int, float], rng: np.random.Generator) -> dict:
+                      base_cost: dict[int, float], rng: np.random.Generator, removed: Sequence[int] = ()) -> dict:
     """One candidate's row of the screen: per point (angles, residuals, change +- SE, flags), its level, the
-    RMSE against EDEM at its consistent points before/after, the consistent-run RMSE the full design is
-    predicted to give, and its cost [core-h]. ``pending``: the points it has no finished run at yet."""
+    RMSE against EDEM at its consistent points before/after, the consistent-run and all-run RMSEs the full
+    design is predicted to give (predict_rmse; ``removed``: the paper's removed runs), and its cost [core-h]. ``pending``: the points it has no finished run at yet."""
     p, b = cand.preset, baseline
     rows = df.set_index("run")
     pending = [r for r in cand.points if r not in rows.index or not math.isfinite(rows.at[r, f"phi_{p}"])]
@@ -138,7 +139,7 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
     out["points_rmse"] = {"runs": [pts[i]["run"] for i in ok], "before": _rmse(before), "after": _rmse(after),
                           "change": _rmse(after) - _rmse(before) if ok else math.nan,
                           "change_se": float(d_rmse.std(ddof=1)) if len(ok) else math.nan}
-    out["predicted"] = predict_consistent_rmse(df, b, pts, rng)
+    out["predicted"], out["predicted_all"] = predict_rmse(df, b, pts, lv, rng, removed)
     out["cost_core_h"] = float(np.nansum([q["cost_core_h"] for q in pts]))
     base = float(np.nansum([base_cost.get(q["run"], math.nan) for q in pts]))
     out["cost_over_baseline"] = out["cost_core_h"] / base if base > 0 else math.nan
@@ -152,29 +153,55 @@ def _level_points(pts: list[dict]) -> list[int]:
     return same or list(range(len(pts)))
 
 
-def predict_consistent_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], rng: np.random.Generator) -> dict:
-    """The baseline's RMSE against EDEM on its consistent runs (EDEM's and its own), and what it would be
-    with the candidate: the measured change where the candidate ran, its level (mean change at its points whose
-    bed turns in both variants) elsewhere. SE from redrawing every measured angle within its SE (the level with them)."""
-    d = df[_consistent(df, baseline) & np.isfinite(df[f"res_{baseline}"])]
-    res = d[f"res_{baseline}"].to_numpy(float)
-    runs = d["run"].to_numpy(int)
+def _predict(runs: np.ndarray, res: np.ndarray, base_slips: np.ndarray, pts: list[dict], lv: list[int],
+             draws: np.ndarray) -> dict:
+    """RMSE of ``res`` (the baseline's residual at ``runs``) and what it would be with the candidate: the measured
+    change where it ran, its level (the mean change at the points ``lv``) at a turning bed it did not run, and no
+    change claimed at a slipping bed it did not run (a bed may cross the slip boundary: only a run says how far).
+    ``draws`` (draws, points): the measured changes redrawn within their SEs, for the SE of the prediction."""
     ch = np.array([q["change"] for q in pts])
-    ch_se = np.array([q["change_se"] for q in pts])
     where = {q["run"]: k for k, q in enumerate(pts)}
-    draws = ch + rng.standard_normal((DRAWS, len(pts))) * ch_se          # (draws, points)
-    lv = _level_points(pts)
-    level = draws[:, lv].mean(axis=1)
-    shift = np.repeat(level[:, None], len(runs), axis=1)
+    shift = np.zeros(len(runs))
+    shift_d = np.zeros((draws.shape[0], len(runs)))
     for j, r in enumerate(runs):
         if int(r) in where:
-            shift[:, j] = draws[:, where[int(r)]]
-    pred = np.sqrt(np.mean((res + shift) ** 2, axis=1))
-    point = np.array([ch[where[int(r)]] if int(r) in where else ch[lv].mean() for r in runs])
-    now = _rmse(res)
-    value = _rmse(res + point)
+            shift[j], shift_d[:, j] = ch[where[int(r)]], draws[:, where[int(r)]]
+        elif not base_slips[j]:
+            shift[j], shift_d[:, j] = ch[lv].mean(), draws[:, lv].mean(axis=1)
+    pred = np.sqrt(np.mean((res + shift_d) ** 2, axis=1)) if len(runs) else np.array([math.nan, math.nan])
+    now, value = _rmse(res), _rmse(res + shift)
     return {"runs": [int(r) for r in runs], "rmse_now": now, "rmse": value, "rmse_se": float(pred.std(ddof=1)),
-            "gain": now - value, "measured_runs": sorted(int(r) for r in runs if int(r) in where)}
+            "gain": now - value, "measured_runs": sorted(int(r) for r in runs if int(r) in where),
+            "unmeasured_slipping": sorted(int(r) for j, r in enumerate(runs) if base_slips[j] and int(r) not in where)}
+
+
+def predict_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], lv: list[int], rng: np.random.Generator,
+                 removed: Sequence[int] = ()) -> tuple[dict, dict]:
+    """The two RMSEs against EDEM that the full design is predicted to give with the candidate (see _predict).
+
+    ``consistent``: on the runs consistent in EDEM and in the model. Now = the baseline's own set; with the
+    candidate, a run it measured counts by its own flag (a bed it makes turn joins, one it makes slip leaves:
+    listed as ``joined`` / ``left``), an unmeasured run by the baseline's.
+    ``all``: on every design run with an EDEM angle except the paper's ``removed`` ones, flags ignored: the
+    metric that counts a slipping bed's miss, which the consistent-run RMSE cannot see.
+    Both from the same redraws of the measured changes."""
+    d = df[np.isfinite(df[f"res_{baseline}"]) & np.isfinite(df["edem_phi"])]
+    runs = d["run"].to_numpy(int)
+    res = d[f"res_{baseline}"].to_numpy(float)
+    slips = (d[f"inconsistent_{baseline}"] == 1).to_numpy()
+    edem_ok = (d["edem_inconsistent"] == 0).to_numpy()
+    ch_se = np.array([q["change_se"] for q in pts])
+    draws = np.array([q["change"] for q in pts]) + rng.standard_normal((DRAWS, len(pts))) * ch_se
+    after = {q["run"]: q["flag_after"] for q in pts}
+    in_now = edem_ok & ~slips
+    in_after = edem_ok & np.array([not after[int(r)] if int(r) in after else not s for r, s in zip(runs, slips)])
+    cons = _predict(runs[in_after], res[in_after], slips[in_after], pts, lv, draws)
+    cons["rmse_now"] = _rmse(res[in_now])
+    cons["gain"] = cons["rmse_now"] - cons["rmse"]
+    cons["joined"] = [int(r) for r in runs[in_after & ~in_now]]
+    cons["left"] = [int(r) for r in runs[in_now & ~in_after]]
+    keep = ~np.isin(runs, list(removed))
+    return cons, _predict(runs[keep], res[keep], slips[keep], pts, lv, draws)
 
 
 def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
@@ -187,10 +214,11 @@ def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
 
 
 def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate], min_gain_deg: float,
-           points_why: Sequence[dict] = ()) -> dict:
+           points_why: Sequence[dict] = (), removed: Sequence[int] = ()) -> dict:
     """The screen's record: every candidate measured (or pending), ranked by the predicted consistent-run
-    RMSE (lowest first, ties by name), and the recommendation: a full design for the best candidate only if
-    it is predicted to take at least ``min_gain_deg`` off that RMSE."""
+    RMSE (lowest first, ties by name), and the recommendation: a full design for a candidate only if it is
+    predicted to take at least ``min_gain_deg`` off the consistent-run RMSE or off the all-run RMSE (the
+    second counts the slipping beds, the first cannot); of several, the one with the larger gain."""
     if not candidates:
         raise InputError("screen: no candidate preset given")
     names = [c.preset for c in candidates]
@@ -201,14 +229,19 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
     df = residual_frame(study_dir, [baseline, *names], flow=False)
     rng = np.random.default_rng(SEED)
     base_cost = run_costs(study_dir, baseline)
-    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng) for c in candidates]
+    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng, removed)
+            for c in candidates]
     ranked = sorted((r for r in rows if not r["pending"]), key=lambda r: (round(r["predicted"]["rmse"], 9), r["preset"]))
     rec = None
     if ranked:
-        best = ranked[0]
-        gain = best["predicted"]["gain"]
-        rec = {"preset": best["preset"], "gain_deg": gain, "min_gain_deg": min_gain_deg,
-               "full_design": bool(gain >= min_gain_deg)}
+        def gains(r: dict) -> tuple[float, float]:
+            return r["predicted"]["gain"], r["predicted_all"]["gain"]
+        best = max(ranked, key=lambda r: max(gains(r))) if any(max(gains(r)) >= min_gain_deg for r in ranked) \
+            else ranked[0]
+        g, g_all = gains(best)
+        rec = {"preset": best["preset"], "gain_deg": g, "gain_all_deg": g_all, "min_gain_deg": min_gain_deg,
+               "full_design": bool(max(g, g_all) >= min_gain_deg),
+               "on": "consistent" if g >= min_gain_deg else ("all" if g_all >= min_gain_deg else None)}
     return {"baseline": baseline, "points": list(points_why), "candidates": rows,
             "ranking": [r["preset"] for r in ranked], "pending": [r["preset"] for r in rows if r["pending"]],
             "recommendation": rec}

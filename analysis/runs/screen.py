@@ -65,7 +65,8 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
             rc = max(rc, run_ccd(study_dir, c.preset, jobs=jobs, threads=threads, runs=list(c.points),
                                  report=False, out=out))
     study = load_study(study_dir)
-    rec = sc.screen(study_dir, base, cands, float(study.screen.get("min_gain_deg", 1.0)), why)
+    rec = sc.screen(study_dir, base, cands, float(study.screen.get("min_gain_deg", 1.0)), why,
+                    study.paper.get("removed_runs", ()))
     rec["made"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     folder = Path(out_dir or os.path.join(study.directory, "report", "model_loop", "screen"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -77,13 +78,15 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
         if c["pending"]:
             print(f"[screen] {c['preset']}: pending runs {','.join(map(str, c['pending']))}", file=out)
             continue
-        p = c["predicted"]
+        p, a = c["predicted"], c["predicted_all"]
         print(f"[screen] {c['preset']}: level {c['level']['mean']:+.2f} +- {c['level']['se']:.2f} deg; predicted "
-              f"consistent-run RMSE {p['rmse_now']:.2f} -> {p['rmse']:.2f} +- {p['rmse_se']:.2f} deg; "
-              f"{c['cost_core_h']:.2f} core-h", file=out)
+              f"consistent-run RMSE {p['rmse_now']:.2f} -> {p['rmse']:.2f} +- {p['rmse_se']:.2f}, all-run "
+              f"{a['rmse_now']:.2f} -> {a['rmse']:.2f} +- {a['rmse_se']:.2f} deg; {c['cost_core_h']:.2f} core-h",
+              file=out)
     r = rec["recommendation"]
     if r:
-        print(f"[screen] best {r['preset']} (gain {r['gain_deg']:+.2f} deg): "
+        print(f"[screen] best {r['preset']} (gain {r['gain_deg']:+.2f} consistent-run, {r['gain_all_deg']:+.2f} "
+              f"all-run deg): "
               + ("run its full design" if r["full_design"] else f"no full design (gain < {r['min_gain_deg']:g} deg)"),
               file=out)
     print(f"[screen] wrote {folder}/screen.json, screen.md, screen.png", file=out, flush=True)

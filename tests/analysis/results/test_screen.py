@@ -7,6 +7,7 @@ changes nothing that matters (+0.2 everywhere). Expected numbers are worked out 
 """
 import json
 import math
+import shutil
 
 import pandas as pd
 import pytest
@@ -163,3 +164,34 @@ def test_a_bed_the_candidate_moves_out_of_the_slip_sets_no_level(study):
     assert win["predicted"]["rmse"] == pytest.approx(want)
     page = screen_report.markdown(rec, "make screen")
     assert "run 14 from slipping at" in page and "to turning at" in page
+
+
+def test_a_bed_made_to_turn_joins_the_consistent_runs_and_the_all_run_rmse_counts_slipping_beds(study):
+    """The baseline also slips at run 13, where EDEM's bed is consistent (-8 deg). The candidate changes nothing
+    at the turning beds (level 0), makes 13 turn (-0.5), 14 turn (-1) and 10 turn (0). Consistent runs: the
+    baseline's 19, plus 13 with the candidate. All runs: 27 (not the removed 21); the slipping beds 1, 2, 5, 6, 9
+    it did not run keep their -5. Numbers by hand."""
+    t2 = T2.set_index("run")
+    shutil.rmtree(study / "runs" / BASE / "run13")
+    write_fake_run(study, 13, t2.at[13, "phi"] - 8.0, SD, "inconsistent", ["bed slips on the wall"], preset=BASE)
+    pts = [16, 22, 23, 24, 27, 14, 13, 10]
+    after = {14: -1.0, 13: -0.5, 10: 0.0}
+    for r in pts:
+        res = after.get(r, baseline_residual(r, int(t2.at[r, "inconsistent"])))
+        write_fake_run(study, r, t2.at[r, "phi"] + res, SD, "ok", [], preset=WIN)
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(pts))], 1.0, removed=[21])
+    win = rec["candidates"][0]
+    assert win["level"]["mean"] == pytest.approx(0.0) and win["regime_changes"] == [14, 13, 10]
+    p, a = win["predicted"], win["predicted_all"]
+    assert p["joined"] == [13] and p["left"] == [] and len(p["runs"]) == 20
+    assert p["rmse_now"] == pytest.approx(math.sqrt((17 * 9 + 100 + 81) / 19))
+    assert p["rmse"] == pytest.approx(math.sqrt((17 * 9 + 100 + 81 + 0.25) / 20))
+    assert len(a["runs"]) == 27 and 21 not in a["runs"] and a["unmeasured_slipping"] == [1, 2, 5, 6, 9]
+    assert a["rmse_now"] == pytest.approx(math.sqrt((6 * 25 + 144 + 64 + 181 + 17 * 9) / 27))
+    assert a["rmse"] == pytest.approx(math.sqrt((5 * 25 + 1 + 0.25 + 181 + 17 * 9) / 27))
+    # the consistent-run gain (0.10) misses 0.5; the all-run gain (0.93) reaches it: a full design, on 'all'
+    r = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(pts))], 0.5, removed=[21])["recommendation"]
+    assert r["full_design"] and r["on"] == "all" and r["gain_all_deg"] == pytest.approx(a["rmse_now"] - a["rmse"])
+    assert not rec["recommendation"]["full_design"] and rec["recommendation"]["on"] is None
+    page = screen_report.markdown(rec, "make screen")
+    assert "13 joined" in page and "slipping bed(s) 1, 2, 5, 6, 9" in page and "both gains are below 1" in page

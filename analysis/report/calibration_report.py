@@ -123,7 +123,7 @@ def family_figure(path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, angl
                    s=70, zorder=3, clip_on=False, label="bed slipped (flag)")
     if confirmed:
         ax.scatter([c["a"] for c in confirmed], [c["b"] for c in confirmed], marker="*", color="gold",
-                   edgecolor="k", s=220, zorder=4, label="confirmed sets")
+                   edgecolor="k", s=220, zorder=4, clip_on=False, label="confirmed sets")
     ax.set_xlim(grid_a.min(), grid_a.max())
     ax.set_ylim(grid_b.min(), grid_b.max())
     ax.set_xlabel(labels[0])

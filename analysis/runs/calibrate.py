@@ -415,9 +415,23 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     for p in pending:
         print(f"[calibrate] round {last['round']}: {p.name} not finished (see {runs_dir / 'logs' / p.name}.log)",
               file=out, flush=True)
-    write_outputs(study, cal, "running", study.directory / "report" / preset, runs_dir, None)
+    state = "confirmed" if not pending and len(cal.confirmed()) == len(cal.slots) else "running"
+    rep = study.directory / "report" / preset
+    write_outputs(study, cal, state, rep, runs_dir, _kept_check(rep, evals))
     print(f"[calibrate] report: {study.directory / 'report' / preset / 'calibration.md'}", file=out, flush=True)
     return 1 if pending or failed else 0
+
+
+def _kept_check(rep: Path, evals: list[Evaluation]) -> dict | None:
+    """The report's leave-one-out check (which the loop computes and the collect does not), kept when it was
+    made on the same finished runs; None otherwise (a stale check is dropped, not shown)."""
+    try:
+        old = _load_ledger(rep / "calibration.json") or {}
+    except InputError:
+        return None
+    chk = old.get("surrogate_check")
+    names = sorted(e.name for e in evals if e.ok)
+    return chk if chk and sorted(r["run"] for r in chk.get("per_run", [])) == names else None
 
 
 def _repo_root(study: Study) -> Path:

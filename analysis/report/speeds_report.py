@@ -34,7 +34,8 @@ def markdown(rec: dict, names: list[str], command: str) -> str:
              f"Made {rec.get('made', '-')} by `{command}` from `report/{base}/calibration.json` and the run "
              f"summaries ({rec['runs_ended']} of {rec['runs_planned']} runs ended). Every set gives "
              f"{rec['target_deg']:g} deg at the calibration's speed, so the angle cannot tell them apart there; "
-             "each is run again at the other speeds with the same seed (the same fill). Mean +- SE (deg, the "
+             "each is run again at the other speeds, each run a fill of its own (its own seed, from its run id). "
+             "Mean +- SE (deg, the "
              "larger of the replicates' spread and the runs' own SEs), the wall layer's rotation over the drum's, "
              "* = flagged. Figure: [speeds.png](speeds.png).", ""]
     lines += ["## Sets", ""]

@@ -165,6 +165,12 @@ bench-scaling: setup
 bench-calibration: setup
 	bench/calibration/run_bench.sh
 
+# the calibration step's own cost per round (read, refit, propose, report) against a run's wall time, on the
+# committed paper_eq7 calibration: bench/calibration/overhead.json
+.PHONY: bench-calibration-overhead
+bench-calibration-overhead: setup
+	$(PYTHON) bench/calibration/overhead.py --out bench/calibration/overhead.json
+
 # engine profile over Verlet distances (the earlier sweep): make bench-verlet
 bench-verlet: setup
 	bench/speed/run_profile.sh 0.02,0.05,0.1,0.3

@@ -99,7 +99,8 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
                       base_cost: dict[int, float], rng: np.random.Generator, removed: Sequence[int] = ()) -> dict:
     """One candidate's row of the screen: per point (angles, residuals, change +- SE, flags), its level, the
     RMSE against EDEM at its consistent points before/after, the consistent-run and all-run RMSEs the full
-    design is predicted to give (predict_rmse; ``removed``: the paper's removed runs), and its cost [core-h]. ``pending``: the points it has no finished run at yet."""
+    design is predicted to give (predict_rmse; ``removed``: the paper's removed runs), and its cost [core-h].
+    ``pending``: the points it has no finished run at yet."""
     p, b = cand.preset, baseline
     rows = df.set_index("run")
     pending = [r for r in cand.points if r not in rows.index or not math.isfinite(rows.at[r, f"phi_{p}"])]
@@ -161,13 +162,14 @@ def _predict(runs: np.ndarray, res: np.ndarray, base_slips: np.ndarray, pts: lis
     ``draws`` (draws, points): the measured changes redrawn within their SEs, for the SE of the prediction."""
     ch = np.array([q["change"] for q in pts])
     where = {q["run"]: k for k, q in enumerate(pts)}
+    level, level_d = ch[lv].mean(), draws[:, lv].mean(axis=1)
     shift = np.zeros(len(runs))
     shift_d = np.zeros((draws.shape[0], len(runs)))
     for j, r in enumerate(runs):
         if int(r) in where:
             shift[j], shift_d[:, j] = ch[where[int(r)]], draws[:, where[int(r)]]
         elif not base_slips[j]:
-            shift[j], shift_d[:, j] = ch[lv].mean(), draws[:, lv].mean(axis=1)
+            shift[j], shift_d[:, j] = level, level_d
     pred = np.sqrt(np.mean((res + shift_d) ** 2, axis=1)) if len(runs) else np.array([math.nan, math.nan])
     now, value = _rmse(res), _rmse(res + shift)
     return {"runs": [int(r) for r in runs], "rmse_now": now, "rmse": value, "rmse_se": float(pred.std(ddof=1)),
@@ -236,8 +238,8 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
     if ranked:
         def gains(r: dict) -> tuple[float, float]:
             return r["predicted"]["gain"], r["predicted_all"]["gain"]
-        best = max(ranked, key=lambda r: max(gains(r))) if any(max(gains(r)) >= min_gain_deg for r in ranked) \
-            else ranked[0]
+        qualify = [r for r in ranked if max(gains(r)) >= min_gain_deg]
+        best = max(qualify, key=lambda r: max(gains(r))) if qualify else ranked[0]
         g, g_all = gains(best)
         rec = {"preset": best["preset"], "gain_deg": g, "gain_all_deg": g_all, "min_gain_deg": min_gain_deg,
                "full_design": bool(max(g, g_all) >= min_gain_deg),

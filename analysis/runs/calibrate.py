@@ -418,7 +418,7 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     state = "confirmed" if not pending and len(cal.confirmed()) == len(cal.slots) else "running"
     rep = study.directory / "report" / preset
     write_outputs(study, cal, state, rep, runs_dir, _kept_check(rep, evals))
-    print(f"[calibrate] report: {study.directory / 'report' / preset / 'calibration.md'}", file=out, flush=True)
+    print(f"[calibrate] report: {rep / 'calibration.md'}", file=out, flush=True)
     return 1 if pending or failed else 0
 
 

@@ -155,11 +155,12 @@ def _level_points(pts: list[dict]) -> list[int]:
 
 
 def _predict(runs: np.ndarray, res: np.ndarray, base_slips: np.ndarray, pts: list[dict], lv: list[int],
-             draws: np.ndarray) -> dict:
+             draws: np.ndarray, res_now: np.ndarray | None = None) -> dict:
     """RMSE of ``res`` (the baseline's residual at ``runs``) and what it would be with the candidate: the measured
     change where it ran, its level (the mean change at the points ``lv``) at a turning bed it did not run, and no
     change claimed at a slipping bed it did not run (a bed may cross the slip boundary: only a run says how far).
-    ``draws`` (draws, points): the measured changes redrawn within their SEs, for the SE of the prediction."""
+    ``draws`` (draws, points): the measured changes redrawn within their SEs, for the SE of the prediction.
+    ``res_now``: the residual the RMSE now is of, when its set of runs is not ``runs`` (default ``res``)."""
     ch = np.array([q["change"] for q in pts])
     where = {q["run"]: k for k, q in enumerate(pts)}
     level, level_d = ch[lv].mean(), draws[:, lv].mean(axis=1)
@@ -171,7 +172,7 @@ def _predict(runs: np.ndarray, res: np.ndarray, base_slips: np.ndarray, pts: lis
         elif not base_slips[j]:
             shift[j], shift_d[:, j] = level, level_d
     pred = np.sqrt(np.mean((res + shift_d) ** 2, axis=1)) if len(runs) else np.array([math.nan, math.nan])
-    now, value = _rmse(res), _rmse(res + shift)
+    now, value = _rmse(res if res_now is None else res_now), _rmse(res + shift)
     return {"runs": [int(r) for r in runs], "rmse_now": now, "rmse": value, "rmse_se": float(pred.std(ddof=1)),
             "gain": now - value, "measured_runs": sorted(int(r) for r in runs if int(r) in where),
             "unmeasured_slipping": sorted(int(r) for j, r in enumerate(runs) if base_slips[j] and int(r) not in where)}
@@ -197,9 +198,7 @@ def predict_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], lv: list[int]
     after = {q["run"]: q["flag_after"] for q in pts}
     in_now = edem_ok & ~slips
     in_after = edem_ok & np.array([not after[int(r)] if int(r) in after else not s for r, s in zip(runs, slips)])
-    cons = _predict(runs[in_after], res[in_after], slips[in_after], pts, lv, draws)
-    cons["rmse_now"] = _rmse(res[in_now])
-    cons["gain"] = cons["rmse_now"] - cons["rmse"]
+    cons = _predict(runs[in_after], res[in_after], slips[in_after], pts, lv, draws, res_now=res[in_now])
     cons["joined"] = [int(r) for r in runs[in_after & ~in_now]]
     cons["left"] = [int(r) for r in runs[in_now & ~in_after]]
     keep = ~np.isin(runs, list(removed))

@@ -257,7 +257,7 @@ def _load_ledger(path: Path) -> dict | None:
         raise InputError(f"{path}: not a calibration ledger (not JSON); move it away to start anew") from None
 
 
-def _resumed(study: Study, runs_dir: Path, space: Space, measure: float
+def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float
              ) -> tuple[list[Evaluation], list[SlotState], list[dict], list[Proposal]]:
     """The state a calibration goes on from: every finished run of the preset as an evaluation (a failed
     calibration run from its ledger outcome), the ledger's slots and rounds, and the last round's proposals not
@@ -341,7 +341,7 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
     preflight(runs_dir, min(batch, budget), n_particles, also_writes=[study.directory / "report" / preset])
     ledger_path = runs_dir / LEDGER
     measure = float(study.calibration["measure_time"])
-    evals, slots, rounds, pending = _resumed(study, runs_dir, space, measure)
+    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, measure)
 
     def save(cal: Calibrator) -> None:
         runs_dir.mkdir(parents=True, exist_ok=True)
@@ -402,7 +402,7 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     study = req.study
     space, std = space_of(study), standard_of(study)
     runs_dir = study.directory / "runs" / preset
-    evals, slots, rounds, pending = _resumed(study, runs_dir, space, float(study.calibration["measure_time"]))
+    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, float(study.calibration["measure_time"]))
     if not rounds:
         raise InputError(f"{runs_dir / LEDGER}: no calibration round to collect (run make calibrate first)")
     cal = Calibrator(space, std, int(study.calibration["n_sets"]), lambda p, r: [], lambda k: f"{PREFIX}{k:02d}",
@@ -426,8 +426,10 @@ def _kept_check(rep: Path, evals: list[Evaluation]) -> dict | None:
     """The report's leave-one-out check (which the loop computes and the collect does not), kept when it was
     made on the same finished runs; None otherwise (a stale check is dropped, not shown)."""
     try:
-        old = _load_ledger(rep / "calibration.json") or {}
-    except InputError:
+        old = json.loads((rep / "calibration.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if not isinstance(old, dict):
         return None
     chk = old.get("surrogate_check")
     names = sorted(e.name for e in evals if e.ok)

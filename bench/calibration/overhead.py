@@ -49,7 +49,7 @@ def main() -> int:
     state = {}
 
     def read() -> None:
-        state["r"] = cr._resumed(study, runs_dir, space, measure)
+        state["r"] = cr.resumed_state(study, runs_dir, space, measure)
     t_read = _timed(read, a.repeat)
     evals, slots, rounds, _ = state["r"]
 

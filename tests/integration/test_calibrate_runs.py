@@ -59,3 +59,20 @@ def test_an_interrupted_round_is_resumed_not_proposed_again(tmp_path, capsys):
     again = json.loads((runs / "calibrate.json").read_text())
     assert len(again["rounds"]) == 1 and run_files.is_complete(str(runs / "calib02"))
     assert sorted(o["name"] for o in again["rounds"][0]["outcome"]) == ["calib01", "calib02"]   # both, once
+
+
+def test_collect_keeps_the_loops_check_made_on_the_same_runs_and_drops_a_stale_or_unreadable_one(tmp_path, capsys):
+    d = study_with_ccd(tmp_path)
+    calibrate.calibrate_preset(str(d), PRESET, budget=2, batch=2, poll_s=0.1, launcher=fake_launcher(tmp_path))
+    page = d / "report" / PRESET / "calibration.json"
+    made = json.loads(page.read_text())["surrogate_check"]
+    assert made and len(made["per_run"]) == 30                 # the loop's leave-one-out over 28 + 2 runs
+    assert calibrate.collect_calibration(str(d), PRESET) == 0
+    assert json.loads(page.read_text())["surrogate_check"] == made          # same runs: kept as it was
+    stale = dict(made, per_run=made["per_run"][1:])                         # made on other runs than these
+    run_files.write_text_atomic(str(page), json.dumps({"surrogate_check": stale}))
+    assert calibrate.collect_calibration(str(d), PRESET) == 0
+    assert "surrogate_check" not in json.loads(page.read_text())
+    page.write_text("not json {")                                         # unreadable: dropped, no error
+    assert calibrate.collect_calibration(str(d), PRESET) == 0
+    assert "surrogate_check" not in json.loads(page.read_text())

@@ -7,7 +7,7 @@ import json
 from analysis.errors import InputError
 from analysis.runs import speeds as speeds_run
 from analysis.study import run_files
-from tests.synthetic.fake_calibration import fake_launcher, write_family
+from tests.synthetic.fake_calibration import fake_launcher, set_speeds_replicates, write_family
 from tests.synthetic.fake_runs import make_study
 
 import pytest
@@ -18,6 +18,7 @@ PRESETS = ("paper_eq7_10rpm", "paper_eq7_40rpm")
 def test_the_family_runs_at_both_speeds_once_and_is_reported(tmp_path, capsys):
     d = make_study(tmp_path, template=True)
     write_family(d)
+    set_speeds_replicates(d, 1)
     fake = fake_launcher(tmp_path)
     rc = speeds_run.run_speeds(str(d), jobs=2, poll_s=0.1, launcher=fake)
     out = capsys.readouterr().out
@@ -45,6 +46,7 @@ def test_the_family_runs_at_both_speeds_once_and_is_reported(tmp_path, capsys):
 def test_no_run_reports_what_exists_and_a_study_without_speeds_is_one_line(tmp_path, capsys):
     d = make_study(tmp_path, template=True)
     write_family(d, n_confirmed=2)
+    set_speeds_replicates(d, 1)
     assert speeds_run.run_speeds(str(d), no_run=True) == 0
     assert "2 run(s) at each of" in capsys.readouterr().out
     page = (d / "report" / "paper_eq7" / "speeds.md").read_text()

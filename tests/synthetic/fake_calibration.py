@@ -5,6 +5,7 @@ paper_eq7 CCD of a study copy given as fake finished runs of the same oracle."""
 from __future__ import annotations
 
 import json
+import re
 import textwrap
 from pathlib import Path
 
@@ -85,3 +86,13 @@ def write_family(study_dir: Path, n_confirmed: int = 3, preset: str = PRESET) ->
     (rep / "calibration.json").write_text(json.dumps({"stopped": "confirmed" if conf else "budget",
                                                       "confirmed": conf}))
     return conf
+
+
+def set_speeds_replicates(study_dir: Path, n: int) -> None:
+    """The study copy's [speeds] replicates set to ``n`` (the tests count runs; the real study may ask more)."""
+    toml = Path(study_dir) / "study.toml"
+    text = toml.read_text(encoding="utf-8")
+    at = text.index("\n[speeds]")
+    tail, k = re.subn(r"(?m)^replicates = \d+", f"replicates = {n}", text[at:], count=1)
+    assert k == 1, "no [speeds] replicates line in the study copy"
+    toml.write_text(text[:at] + tail, encoding="utf-8")

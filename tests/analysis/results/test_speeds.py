@@ -11,7 +11,7 @@ from analysis.report import speeds_report
 from analysis.results import speeds
 from analysis.study import run_files
 from analysis.study.definition import load_study
-from tests.synthetic.fake_calibration import CENTRE, FAMILY, write_family
+from tests.synthetic.fake_calibration import CENTRE, FAMILY, set_speeds_replicates, write_family
 from tests.synthetic.fake_runs import fake_summary, make_study
 
 PRESETS = ["paper_eq7_10rpm", "paper_eq7_40rpm"]
@@ -29,6 +29,7 @@ def _run(d, preset, k, phi, se, wall=0.95, status="ok", r=1):
 def study(tmp_path):
     d = make_study(tmp_path, template=True)
     write_family(d)
+    set_speeds_replicates(d, 1)
     return d
 
 

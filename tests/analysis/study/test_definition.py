@@ -88,7 +88,7 @@ def write(tmp_path, text):
     ('presets = ["paper_eq7_10rpm", "paper_eq7_40rpm"]', 'presets = ["paper_eq7_10rpm", "paper_eq7_wall05"]',
      "[speeds] preset 'paper_eq7_wall05' must set a speed_rpm other than the base's 25 rpm"),
     ('speed_rpm = 40.0', 'speed_rpm = 25.0', "[speeds] preset 'paper_eq7_40rpm' must set a speed_rpm other than"),
-    ('replicates = 1 ', 'replicates = 0 ', "[speeds] replicates = 0 must be an integer in 1..6"),
+    ('replicates = 2 ', 'replicates = 0 ', "[speeds] replicates = 0 must be an integer in 1..6"),
     ('preset = "paper" ', 'preset = "paper9" ', "[crosscheck] preset = 'paper9' must name a preset of the study"),
     ('points = [27, 28, 23,', 'points = [27, 27, 23,', "[crosscheck] points = [27, 27, 23, 24, 21, 22, 2, 4, 12, 14] "
      "must be a list of distinct run ids"),

@@ -9,6 +9,8 @@ machine hit all of them), each 100 warm-up steps then STEPS timed steps:
 - ``hold10``: contact_model.ObjectRolling held 10 steps, demand with it (preset paper_object_rolling);
 - ``hold1``: the same recomputed every step (preset paper_object_every_step);
 - ``hold1_demand10``: torques every step, demand every 10 steps (preset paper_eq7);
+- ``walk_every10``: the demand's walk over the contacts alone, every 10 steps, no torque (what of paper_eq7's
+  engine cost is the walk; the rest, hold1_demand10 minus it, is applying the torques every step);
 - with OLD, the path of a contact_model.py from before issue 27 (e.g. ``git show 0c87488:yade_scripts/contact_model.py
   > /tmp/old_contact_model.py``), its engines too: ``old_reference_every10``, ``old_reference_every1``
   (apply_object_rolling_torques) and ``old_split_k10`` (its ObjectRolling), the same settings in that order.
@@ -39,7 +41,7 @@ state = sys.argv[1]
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
 out_path = sys.argv[4] if len(sys.argv) > 4 else "bench/speed/results/object_rolling.json"
-chosen = sys.argv[5].split(",") if len(sys.argv) > 5 else ["none", "hold10", "hold1", "hold1_demand10"]
+chosen = sys.argv[5].split(",") if len(sys.argv) > 5 else ["none", "hold10", "hold1", "hold1_demand10", "walk_every10"]
 old = None
 if len(sys.argv) > 6:                        # the engines before issue 27, imported as module old_contact_model
     spec = importlib.util.spec_from_file_location("old_contact_model", sys.argv[6])
@@ -47,13 +49,14 @@ if len(sys.argv) > 6:                        # the engines before issue 27, impo
     spec.loader.exec_module(old)
 MU_R = 0.125                     # the centre point's
 NEW = {"hold10": (10, 10), "hold1": (1, 1), "hold1_demand10": (1, 10)}      # (hold, demand)
+WALK = {"walk_every10": 10}                                                   # the demand alone, every N steps
 OLD = {"old_reference_every10": ("_old.apply_object_rolling_torques({mu}, O.dt, 10)", 10),
        "old_reference_every1": ("_old.apply_object_rolling_torques({mu}, O.dt, 1)", 1),
        "old_split_k10": ("_old.object_rolling_step({mu}, O.dt, 10)", 1)}
 chosen = sorted(chosen, key=lambda v: v != "none")      # the base first in every round
-unknown = [v for v in chosen if v != "none" and v not in NEW and not (old and v in OLD)]
+unknown = [v for v in chosen if v != "none" and v not in NEW and v not in WALK and not (old and v in OLD)]
 if unknown:
-    raise SystemExit(f"object_rolling_cost: variant {unknown[0]!r} (have: none, {', '.join(NEW)}"
+    raise SystemExit(f"object_rolling_cost: variant {unknown[0]!r} (have: none, {', '.join([*NEW, *WALK])}"
                      f"{', ' + ', '.join(OLD) if old else '; the old_* ones need OLD'})")
 
 
@@ -66,6 +69,13 @@ def load(variant):
         settings = {"object_rolling_hold": hold, "object_rolling_demand": demand}
         cm.install_engine(settings, MU_R)
         return cm.engine_for(settings, MU_R).take_stats
+    if variant in WALK:
+        every = WALK[variant]
+        at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
+        O.engines = O.engines[:at] + [PyRunner(command=f"import yade_scripts.contact_model as _cm; "
+                                               f"_cm._engine({MU_R!r}, {every}, {every}).step(O.dt, apply=False)",
+                                               iterPeriod=every, label="object_rolling")] + O.engines[at:]
+        return cm._engine(MU_R, every, every).take_stats
     if variant in OLD:
         old.bind_particles()
         command, period = OLD[variant]

@@ -37,6 +37,7 @@ help:
 	@echo "make crosscheck [POINTS=27,28] [COHESION=off]  the drum in LIGGGHTS at design points (docs/crosscheck.md)"
 	@echo "make crosscheck-table                      the cross-check table and figure from the points that exist"
 	@echo "make bench                                 speed benchmark (writes bench/speed/results/drum_vs_liggghts.json)"
+	@echo "make bench-rolling                         the object-rolling engine's cost per step alone (object_rolling.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/speed/results/scaling.json)"
 	@echo "make bench-calibration [SEEDS=1,2,3]       oracle calls to a confirmed set: the loop vs GrainLearning (bench venv)"
 	@echo "make architecture                          the pipeline figure of docs/architecture.md from the code (+ docs/architecture.png)"
@@ -154,6 +155,12 @@ vtk: setup
 # ---- speed, measured (never in timed tests) --------------------------------
 bench: setup
 	bench/speed/run_bench.sh
+
+# the object-rolling engine's cost alone (the part of make bench that the final models' engines are judged on):
+# bench/speed/results/object_rolling.json
+.PHONY: bench-rolling
+bench-rolling: setup
+	ONLY=object bench/speed/run_bench.sh
 
 # step cost against particle count (150-1250 clumps, 1 and 2 threads): bench/speed/results/scaling.{json,png}
 bench-scaling: setup

@@ -7,6 +7,7 @@
 # sample, medians, the ratios YADE / LIGGGHTS at 1 and 2 threads/processes, YADE's engine profile, machine,
 # date and load. Installs LIGGGHTS (Debian's liggghts) only here, never for make ccd or make test.
 # Usage: bench/speed/run_bench.sh   [env: ROUNDS=2 STEPS=3000 PEER=../shared/peers/liggghts_drum OUT=bench/speed/results/drum_vs_liggghts.json]
+#        ONLY=object: the object-rolling engine's part alone (make bench-rolling; no LIGGGHTS, no peer case needed)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 rounds=${ROUNDS:-2}
@@ -14,8 +15,10 @@ steps=${STEPS:-3000}
 peer=${PEER:-$(cd .. && pwd)/shared/peers/liggghts_drum}
 out=${OUT:-bench/speed/results/drum_vs_liggghts.json}
 work=${WORK:-/tmp/drum_bench}
-[ -f "$peer/in.drum" ] || { echo "bench: no peer case at $peer (set PEER=dir holding in.drum and gen.py)" >&2; exit 2; }
-command -v liggghts >/dev/null || { echo "bench: installing Debian's liggghts (benchmark only)";
+only=${ONLY:-}
+[ -z "$only" ] || [ "$only" = object ] || { echo "bench: ONLY=$only (have: object)" >&2; exit 2; }
+[ -n "$only" ] || [ -f "$peer/in.drum" ] || { echo "bench: no peer case at $peer (set PEER=dir holding in.drum and gen.py)" >&2; exit 2; }
+[ -n "$only" ] || command -v liggghts >/dev/null || { echo "bench: installing Debian's liggghts (benchmark only)";
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq liggghts >/dev/null; }
 mkdir -p "$work"
 samples="$work/samples.jsonl"
@@ -46,6 +49,7 @@ if [ ! -f "$state" ]; then
   PYTHONPATH=. /usr/bin/python3 yade_scripts/yade_job.py --threads=2 -x bench/speed/drum_profile.py "$state" 0.1 10 > /dev/null
 fi
 for r in $(seq 1 "$rounds"); do
+  [ -z "$only" ] || break
   echo "bench: round $r of $rounds"
   yade_sample 1 "$r"
   yade_sample 1 "$r" no_facet_mask
@@ -53,7 +57,7 @@ for r in $(seq 1 "$rounds"); do
   peer_sample 1 "$r"
   peer_sample 2 "$r"
 done
-PYTHONPATH=. /usr/bin/python3 bench/speed/summarize.py --samples "$samples" --out "$out"
+[ -n "$only" ] || PYTHONPATH=. /usr/bin/python3 bench/speed/summarize.py --samples "$samples" --out "$out"
 # the object-rolling engine at the settings of presets paper_object_rolling, paper_object_every_step and
 # paper_eq7 against YADE's step on the same bed, interleaved in one process: bench/speed/results/object_rolling.json
 echo "bench: object-rolling engine's overhead (${ROUNDS_OBJECT:-3} rounds)"

@@ -70,12 +70,12 @@ def load(variant):
         cm.install_engine(settings, MU_R)
         return cm.engine_for(settings, MU_R).take_stats
     if variant in WALK:
-        every = WALK[variant]
+        settings = {"object_rolling_hold": WALK[variant], "object_rolling_demand": WALK[variant]}
         at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
         O.engines = O.engines[:at] + [PyRunner(command=f"import yade_scripts.contact_model as _cm; "
-                                               f"_cm._engine({MU_R!r}, {every}, {every}).step(O.dt, apply=False)",
-                                               iterPeriod=every, label="object_rolling")] + O.engines[at:]
-        return cm._engine(MU_R, every, every).take_stats
+                                               f"_cm.engine_for({settings!r}, {MU_R!r}).step(O.dt, apply=False)",
+                                               iterPeriod=WALK[variant], label="object_rolling")] + O.engines[at:]
+        return cm.engine_for(settings, MU_R).take_stats
     if variant in OLD:
         old.bind_particles()
         command, period = OLD[variant]

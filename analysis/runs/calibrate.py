@@ -258,7 +258,7 @@ def _load_ledger(path: Path) -> dict | None:
 
 
 def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float
-             ) -> tuple[list[Evaluation], list[SlotState], list[dict], list[Proposal]]:
+                  ) -> tuple[list[Evaluation], list[SlotState], list[dict], list[Proposal]]:
     """The state a calibration goes on from: every finished run of the preset as an evaluation (a failed
     calibration run from its ledger outcome), the ledger's slots and rounds, and the last round's proposals not
     measured yet (an interrupted round: the runs of it that did finish go into its outcome now)."""

@@ -21,9 +21,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
 from analysis.runs import calibrate as cr  # noqa: E402
 from analysis.stats.sequential import Calibrator  # noqa: E402
 from analysis.study.definition import load_study  # noqa: E402
+from analysis.study.run_files import write_text_atomic  # noqa: E402
+from grainlearning_bench import machine  # noqa: E402  (its sibling bench: host, cpu model, cores)
 
 STUDY, PRESET = "studies/acerola_ccd", "paper_eq7"
 
@@ -66,25 +70,15 @@ def main() -> int:
     run_s = 60.0 * statistics.median(cost["minutes"].values())
     per_round = t_read + t_propose + t_report
     rec = {"made": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "machine": f"{platform.machine()} {os.cpu_count()} cores",
-           "cpu": _cpu(), "finished_runs": len(evals), "calibration_runs": len(cost["minutes"]),
+           "cpu": machine()["cpu"], "finished_runs": len(evals), "calibration_runs": len(cost["minutes"]),
            "seconds": {"read_runs": t_read, "refit_and_propose": t_propose, "report": t_report,
                        "loo_check_once": t_loo, "per_round": per_round},
            "median_run_s": run_s, "per_round_over_run_pct": 100.0 * per_round / run_s,
            "whole_calibration_over_runs_pct": 100.0 * (per_round * len(rounds) + t_loo) / (run_s * len(cost["minutes"])),
            "rounds": len(rounds), "repeat": a.repeat}
-    Path(a.out).write_text(json.dumps(rec, indent=1) + "\n")
+    write_text_atomic(a.out, json.dumps(rec, indent=1) + "\n")
     print(json.dumps(rec, indent=1))
     return 0
-
-
-def _cpu() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 if __name__ == "__main__":

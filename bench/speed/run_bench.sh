@@ -48,16 +48,17 @@ if [ ! -f "$state" ]; then
   echo "bench: building YADE's steady state (fill, settle, 0.6 s of rotation; a few minutes) -> $state"
   PYTHONPATH=. /usr/bin/python3 yade_scripts/yade_job.py --threads=2 -x bench/speed/drum_profile.py "$state" 0.1 10 > /dev/null
 fi
-for r in $(seq 1 "$rounds"); do
-  [ -z "$only" ] || break
-  echo "bench: round $r of $rounds"
-  yade_sample 1 "$r"
-  yade_sample 1 "$r" no_facet_mask
-  yade_sample 2 "$r"
-  peer_sample 1 "$r"
-  peer_sample 2 "$r"
-done
-[ -n "$only" ] || PYTHONPATH=. /usr/bin/python3 bench/speed/summarize.py --samples "$samples" --out "$out"
+if [ -z "$only" ]; then
+  for r in $(seq 1 "$rounds"); do
+    echo "bench: round $r of $rounds"
+    yade_sample 1 "$r"
+    yade_sample 1 "$r" no_facet_mask
+    yade_sample 2 "$r"
+    peer_sample 1 "$r"
+    peer_sample 2 "$r"
+  done
+  PYTHONPATH=. /usr/bin/python3 bench/speed/summarize.py --samples "$samples" --out "$out"
+fi
 # the object-rolling engine at the settings of presets paper_object_rolling, paper_object_every_step and
 # paper_eq7 against YADE's step on the same bed, interleaved in one process: bench/speed/results/object_rolling.json
 echo "bench: object-rolling engine's overhead (${ROUNDS_OBJECT:-3} rounds)"

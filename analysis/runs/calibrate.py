@@ -30,10 +30,14 @@ import numpy as np
 from analysis.errors import InputError, require_counts
 from analysis.paths import LAUNCHER
 from analysis.runs.request import build_request, start_campaign
-from analysis.results.evaluations import evaluation_of_folder, finished_evaluations, finite, physical
+from analysis.results.evaluations import (evaluation_of_folder, finished_evaluations, finite, library_evaluations,
+                                          physical)
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
 from analysis.stats.design import design_from_study
+from analysis.stats.joint import JointCalibrator, JointEvaluation
 from analysis.stats.sequential import Calibrator, Evaluation, point_stats, Proposal, SlotState, Space, Standard
+from analysis.study.measurements import check_against_presets, is_joint, measurements_of
+from analysis.study.observables import OBSERVABLES
 from analysis.study import run_files
 from analysis.study.preflight import preflight
 from analysis.study.definition import load_study, Study
@@ -75,18 +79,78 @@ def load_oracle(spec: str) -> Callable:
     return f
 
 
-def oracle_evaluation(study: Study, oracle: Callable, name: str, x, seed: int) -> Evaluation:
-    """One oracle call; an exception or a malformed answer is a failed evaluation (NaN, the reason in flags)."""
+def _oracle_number(call: str, r: dict, key: str, positive: bool = False, unit: bool = False) -> float:
+    v = r.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{call}: '{key}' = {v!r} is not a number")
+    v = float(v)
+    if math.isnan(v):
+        return v
+    if not math.isfinite(v) or (positive and not v > 0) or (unit and not 0.0 <= v <= 1.0):
+        raise InputError(f"{call}: '{key}' = {v!r} " + ("must be > 0" if positive else "must lie in [0, 1]"
+                                                        if unit else "is not finite"))
+    return v
+
+
+def oracle_evaluation(study: Study, oracle: Callable, name: str, x, seed: int, call_no: int = 0,
+                      joint: bool = False) -> Evaluation:
+    """One oracle call. Its answer must be a dict with numbers angle_deg, se_deg (> 0), wall_ratio (in [0, 1]) and
+    a list flags, and (``joint``) "observables": {name: {"value", "se"}} of the known observables; NaN numbers
+    with a flag are a failed run (kept, as a YADE run that failed). Anything else, or an exception, is refused in
+    one line (InputError) naming the call and the cause: a calibration fed malformed data would only fail later,
+    far from the cause."""
+    call = f"oracle call {call_no} ({name})"
     try:
         r = oracle(physical(study, x), seed)
-        angle, se, wall = (finite(r.get(k)) for k in ("angle_deg", "se_deg", "wall_ratio"))
-        flags = [str(f) for f in (r.get("flags") or [])]
-    except Exception as exc:                  # the loop must survive any failing run
+    except Exception as exc:                  # the oracle's own failure: one line, not a traceback
+        raise InputError(f"{call}: raised {type(exc).__name__}: {exc}") from None
+    if not isinstance(r, dict):
+        raise InputError(f"{call}: returned {type(r).__name__} {str(r)[:60]!r}, not a dict with angle_deg, se_deg, "
+                         "wall_ratio and flags")
+    missing = [k for k in ("angle_deg", "se_deg", "wall_ratio") if k not in r]
+    if missing:
+        raise InputError(f"{call}: its answer has no '{missing[0]}'")
+    angle = _oracle_number(call, r, "angle_deg")
+    se = _oracle_number(call, r, "se_deg", positive=True)
+    wall = _oracle_number(call, r, "wall_ratio", unit=True)
+    fl = r.get("flags") or []
+    if not isinstance(fl, (list, tuple)):
+        raise InputError(f"{call}: 'flags' = {fl!r} is not a list")
+    flags = [str(f) for f in fl]
+    if not all(math.isfinite(v) for v in (angle, se, wall)):
+        if not flags:
+            raise InputError(f"{call}: NaN in its answer with no flag saying why (a failed run names its cause)")
         angle = se = wall = math.nan
-        flags = [f"oracle failed: {type(exc).__name__}: {exc}"]
-    if not all(math.isfinite(v) for v in (angle, se, wall)) and not flags:
-        flags = ["oracle returned no number"]
-    return Evaluation(name, [float(v) for v in x], angle, se, wall, flags)
+    if not joint:
+        return Evaluation(name, [float(v) for v in x], angle, se, wall, flags)
+    obs_in = r.get("observables", {})
+    if not isinstance(obs_in, dict):
+        raise InputError(f"{call}: 'observables' = {obs_in!r} is not a dict of name -> {{value, se}}")
+    obs = {}
+    for k, v in obs_in.items():
+        if k not in OBSERVABLES:
+            raise InputError(f"{call}: unknown observable {k!r} (known: {', '.join(OBSERVABLES)})")
+        if not isinstance(v, dict) or "value" not in v:
+            raise InputError(f"{call}: observable {k} = {v!r} is not a dict with 'value' (and 'se')")
+        val = _oracle_number(f"{call} observable {k}", v, "value")
+        own = _oracle_number(f"{call} observable {k}", v, "se", positive=True) if v.get("se") is not None \
+            else math.nan
+        obs[k] = [val, own]
+    return JointEvaluation(name, [float(v) for v in x], angle, se, wall, flags, obs=obs)
+
+
+def make_calibrator(study: Study, space: Space, std: Standard, n_sets: int, evaluate, seed: int, evals, log,
+                    **kw) -> Calibrator:
+    """The loop for the study: the angle-only one for the one-measurement shorthand, the joint one
+    (analysis.stats.joint) when study.toml lists its measurements."""
+    if not is_joint(study):
+        return Calibrator(space, std, n_sets, evaluate, lambda k: f"{PREFIX}{k:02d}", seed=seed, evals=evals,
+                          log=log, **kw)
+    ms = tuple(measurements_of(study))
+    if any(m.observable == "dynamic_angle_deg" and m.preset is None for m in ms):   # the angle first: its
+        ms = tuple(sorted(ms, key=lambda m: not (m.observable == "dynamic_angle_deg" and m.preset is None)))
+    return JointCalibrator(space, std, n_sets, evaluate, lambda k: f"{PREFIX}{k:02d}", seed=seed, evals=evals,
+                           log=log, measurements=ms, extent_max=float(study.calibration["identified_extent"]), **kw)
 
 
 def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget: int = 40, batch: int = 2,
@@ -99,10 +163,15 @@ def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget
     space, std = space_of(study), standard_of(study)
     oracle = load_oracle(oracle_spec)
     calls = [0]
+    joint = is_joint(study)
+    for m in measurements_of(study):
+        if m.preset is not None:
+            raise InputError(f"{study.path}: [[experiment.measurement]] {m.label}: an oracle has one operating "
+                             "condition; a measurement at another preset needs YADE runs (make calibrate)")
 
     def call(name: str, x) -> Evaluation:
         calls[0] += 1
-        return oracle_evaluation(study, oracle, name, x, seed * 100003 + calls[0])
+        return oracle_evaluation(study, oracle, name, x, seed * 100003 + calls[0], calls[0], joint)
 
     design = design_from_study(study)
     initial = [call(f"design{int(r['run']):02d}", [float(r[k]) for k in study.factor_keys])
@@ -115,16 +184,17 @@ def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget
         n_sets = int(study.calibration["n_sets"])
     if isinstance(n_sets, bool) or not isinstance(n_sets, int) or not 1 <= n_sets <= 9:
         raise InputError(f"--sets {n_sets!r}: must be an integer in 1..9")
-    cal = Calibrator(space, std, n_sets, evaluate, lambda k: f"{PREFIX}{k:02d}", seed=seed,
-                     evals=initial, log=lambda s: print(s, file=out, flush=True))
+    cal = make_calibrator(study, space, std, n_sets, evaluate, seed, initial,
+                          lambda s: print(s, file=out, flush=True))
     print(f"[calibrate] oracle {oracle_spec}: the study's design, {len(initial)} calls", file=out, flush=True)
     stop = cal.run(budget, batch)
     result = result_record(study, cal, stop, oracle_calls=calls[0])
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     run_files.write_text_atomic(str(Path(out_dir) / "calibration.json"),
                                 run_files.report_json(result))
-    print(f"[calibrate] stopped: {stop}; {len(result['confirmed'])} confirmed set(s), {calls[0]} oracle calls",
-          file=out, flush=True)
+    print(f"[calibrate] stopped: {stop}; {len(result['confirmed'])} confirmed set(s), {calls[0]} oracle calls"
+          + (f"; identified: {str(result['identified']).lower()}" if "identified" in result else "")
+          + (f" ({result['stop_detail']})" if result.get("stop_detail") else ""), file=out, flush=True)
     return result
 
 
@@ -149,11 +219,37 @@ def result_record(study: Study, cal: Calibrator, stop: str, oracle_calls: int | 
     rec = {"stopped": stop, "target_deg": cal.std.target, "standard": asdict(cal.std), "free": list(cal.space.free),
            "new_evaluations": cal.new_count(), "confirmed": confirmed,
            "slots": [asdict(s) for s in cal.slots], "rounds": rounds}
+    if isinstance(cal, JointCalibrator):
+        rec.update(joint_record(study, cal))
+        for c in confirmed:
+            st = cal.point_stats_all(cal.slots[c["slot"] - 1].point)
+            c["measurements"] = {lab: {"mean": ps.mean, "se": ps.se, "n": ps.n} for lab, ps in st.items()}
     if check is not None:
         rec["surrogate_check"] = check
     if oracle_calls is not None:
         rec = {"oracle_calls": int(oracle_calls), **rec}
     return rec
+
+
+def joint_record(study: Study, cal: JointCalibrator) -> dict:
+    """What a joint calibration adds to calibration.json: the measurements, whether they identify one set, the
+    95 % region (its extent in each free factor, physical and coded) from every evaluation so far, the mode."""
+    post = cal.identified_now()
+    fa, fb = (study.factor(k) for k in cal.space.free)
+    cols, rows = np.where(post.region.T)
+    ax = post.axis
+    region = {fa.name: [float(fa.to_physical(ax[cols].min())), float(fa.to_physical(ax[cols].max()))],
+              fb.name: [float(fb.to_physical(ax[rows].min())), float(fb.to_physical(ax[rows].max()))]}
+    return {"identified": bool(post.identified and cal.mode == "identify"),
+            "mode": cal.mode, "stop_detail": cal.stop_detail,
+            "measurements": [{"observable": m.observable, "value": m.value, "se": m.se, "tol": m.tol,
+                              "se_max": m.se_max, "preset": m.preset} for m in cal.measurements],
+            "region": {"level": 0.95, "extent_coded": dict(zip(cal.space.free, post.extent)),
+                       "range": region, "pieces": post.pieces,
+                       "mode": {fa.name: float(fa.to_physical(post.mode[0])),
+                                fb.name: float(fb.to_physical(post.mode[1]))},
+                       "identified_extent": cal.extent_max},
+            "surrogates": cal.joint.describe(list(cal.space.keys))}
 
 
 # ---- what the report shows ----------------------------------------------------------------------------------
@@ -257,14 +353,19 @@ def _load_ledger(path: Path) -> dict | None:
         raise InputError(f"{path}: not a calibration ledger (not JSON); move it away to start anew") from None
 
 
-def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float
+def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float, settings: dict | None = None
                   ) -> tuple[list[Evaluation], list[SlotState], list[dict], list[Proposal]]:
     """The state a calibration goes on from: every finished run of the preset as an evaluation (a failed
-    calibration run from its ledger outcome), the ledger's slots and rounds, and the last round's proposals not
-    measured yet (an interrupted round: the runs of it that did finish go into its outcome now)."""
+    calibration run from its ledger outcome), the study's library runs (``settings``: the resolved preset's, which
+    they must share), the ledger's slots and rounds, and the last round's proposals not measured yet (an
+    interrupted round: the runs of it that did finish go into its outcome now)."""
     ledger_path = runs_dir / LEDGER
     ledger = _load_ledger(ledger_path)
-    evals = finished_evaluations(study, runs_dir)
+    joint = is_joint(study)
+    kind = JointEvaluation if joint else Evaluation
+    evals = finished_evaluations(study, runs_dir, joint)
+    if settings is not None:
+        evals = library_evaluations(study, settings, joint) + evals
     slots, rounds = [], []
     if ledger:
         if ledger.get("free") != list(space.free) or float(ledger.get("measure_time_s", -1)) != measure:
@@ -280,7 +381,7 @@ def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float
         for r in rounds:                      # a run that failed left no folder: its outcome stays in the ledger
             for o in r.get("outcome", []):
                 if o["name"] not in have:
-                    evals.append(Evaluation(**{**o, "angle": math.nan, "se": math.nan, "wall": math.nan}))
+                    evals.append(kind(**{**o, "angle": math.nan, "se": math.nan, "wall": math.nan}))
                     have.add(o["name"])
     pending = []
     if rounds:
@@ -341,7 +442,16 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
     preflight(runs_dir, min(batch, budget), n_particles, also_writes=[study.directory / "report" / preset])
     ledger_path = runs_dir / LEDGER
     measure = float(study.calibration["measure_time"])
-    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, measure)
+    joint = is_joint(study)
+    if joint:
+        check_against_presets(measurements_of(study), preset, lambda n: build_request(study_dir, n).preset.settings,
+                              measure, f"{study.path}: [[experiment.measurement]]")
+        others = sorted({m.preset for m in measurements_of(study) if m.preset})
+        if others:
+            raise InputError(f"{study.path}: [[experiment.measurement]] at preset {others[0]}: make calibrate runs "
+                             f"one operating condition ({preset}); a measurement at another speed ranks the "
+                             "family's sets (report/<preset>/measurements.md) but is not yet run by the loop")
+    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, measure, dict(req.preset.settings))
 
     def save(cal: Calibrator) -> None:
         runs_dir.mkdir(parents=True, exist_ok=True)
@@ -367,15 +477,17 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
                     run_batch(str(runs_dir), "calibrate.table", todo, lambda: folder_states(folders),
                               jobs or len(todo), threads, poll_s, out, label="calibrate", launcher=launcher)
         got = []
+        kind = JointEvaluation if joint else Evaluation
         for p in proposals:
-            e = evaluation_of_folder(study, runs_dir / p.name)
-            got.append(e if e is not None else Evaluation(p.name, p.x, math.nan, math.nan, math.nan,
-                                                          ["failed: no valid summary (see logs/" + p.name + ".log)"]))
+            e = evaluation_of_folder(study, runs_dir / p.name, joint)
+            got.append(e if e is not None else kind(p.name, p.x, math.nan, math.nan, math.nan,
+                                                    ["failed: no valid summary (see logs/" + p.name + ".log)"]))
         return got
 
-    cal = Calibrator(space, std, int(study.calibration["n_sets"]), evaluate, lambda k: f"{PREFIX}{k:02d}",
-                     seed=study.seed, evals=evals, slots=slots, rounds=rounds,
-                     log=lambda s: print(s, file=out, flush=True), on_change=save)
+    cal = make_calibrator(study, space, std, int(study.calibration["n_sets"]), evaluate, study.seed, evals,
+                          lambda s: print(s, file=out, flush=True), slots=slots, rounds=rounds, on_change=save)
+    if joint and rounds:
+        cal.mode = rounds[-1].get("mode", "")
     print(f"[calibrate] preset {preset}: {len(evals)} finished run(s) reused, {cal.new_count()} of them the "
           f"calibration's; budget {budget} new run(s), batch {batch}, measuring {measure:g} s a run"
           + (", each round a SLURM array" if scheduler == "slurm" else ""), file=out, flush=True)
@@ -402,11 +514,14 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     study = req.study
     space, std = space_of(study), standard_of(study)
     runs_dir = study.directory / "runs" / preset
-    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, float(study.calibration["measure_time"]))
+    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, float(study.calibration["measure_time"]),
+                                                  dict(req.preset.settings))
     if not rounds:
         raise InputError(f"{runs_dir / LEDGER}: no calibration round to collect (run make calibrate first)")
-    cal = Calibrator(space, std, int(study.calibration["n_sets"]), lambda p, r: [], lambda k: f"{PREFIX}{k:02d}",
-                     seed=study.seed, evals=evals, slots=slots, rounds=rounds, log=lambda s: None)
+    cal = make_calibrator(study, space, std, int(study.calibration["n_sets"]), lambda p, r: [], study.seed, evals,
+                          lambda s: None, slots=slots, rounds=rounds)
+    if is_joint(study):
+        cal.mode = rounds[-1].get("mode", "")
     last = rounds[-1]
     failed = [o["name"] for o in last["outcome"] if not math.isfinite(finite(o.get("angle")))]
     for o in last["outcome"]:

@@ -355,7 +355,8 @@ class Calibrator:
             if not proposals:
                 return "no feasible set"
             rno = len(self.rounds) + 1
-            self.rounds.append({"round": rno, "propose_s": round(propose_s, 3), "surrogate": self.surrogate.describe(),
+            self.rounds.append({"round": rno, "propose_s": round(propose_s, 3), **self.round_extra(),
+                                "surrogate": self.surrogate.describe(),
                                 "arc": [[round(float(a), 4), round(float(b), 4)] for a, b in arc[::5]],
                                 "slots": [dict(fraction=s.fraction, point=s.point) for s in self.slots],
                                 "proposals": [asdict(p) for p in proposals], "outcome": []})
@@ -365,6 +366,10 @@ class Calibrator:
             if self.on_change:
                 self.on_change(self)
             self._measure(proposals, rno, budget)
+
+    def round_extra(self) -> dict:
+        """What a round's ledger entry holds beyond the base loop's (a subclass's own state)."""
+        return {}
 
     def _measure(self, proposals: list[Proposal], rno: int, budget: int) -> None:
         got = self.evaluate(proposals, rno)

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.errors import InputError
+from analysis.study.measurements import parse_measurements
 
 SECTIONS_REQUIRED = ("study", "material", "drum", "experiment", "factors", "design", "seed")
 SECTIONS_OPTIONAL = ("assumptions", "presets", "paper", "calibration", "clump", "screen", "speeds", "fixed",
@@ -27,7 +28,7 @@ KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "material": (("particle_diameter", "real_density", "poisson_ratio"),
                  ("apparent_density", "sphericity", "particle_volume", "spheres_per_particle")),
     "drum": (("diameter", "speed_rpm", "n_particles"), ()),
-    "experiment": (("dynamic_angle_deg",), ("dynamic_angle_implied_deg", "replicates")),
+    "experiment": ((), ("dynamic_angle_deg", "dynamic_angle_implied_deg", "replicates", "measurement")),
     "design": (("kind", "core", "generator", "n_center", "coded_levels"), ("run_order", "table2")),
     "seed": (("value",), ()),
 }
@@ -298,6 +299,8 @@ CALIBRATION_DEFAULTS: dict[str, Any] = {
     "n_sets": 3,              # sets confirmed along the target set
     "measure_time": 0.0,      # simulated s of measuring per run (0: the preset's window)
     "max_replicates": 6,      # a point given up after this many replicates
+    "library": [],            # run folders of the same preset in other studies, reused as prior data
+    "identified_extent": 0.8,  # coded: the 95 % region counts as one set when no wider than this in each free factor
 }
 
 
@@ -320,6 +323,18 @@ def _calibration_section(src: str, table: Any, factor_keys: list[str]) -> dict[s
         v = out[k]
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 20:
             raise InputError(f"{where} {k} = {v!r} must be an integer in 1..20")
+    v = out["identified_extent"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < float(v) <= 10:
+        raise InputError(f"{where} identified_extent = {v!r} must be a number in (0, 10] (coded units)")
+    out["identified_extent"] = float(v)
+    lib = out["library"]
+    if not isinstance(lib, list) or any(not isinstance(p, str) or not p for p in lib):
+        raise InputError(f"{where} library = {lib!r} must be a list of run folders (paths relative to the study)")
+    base = Path(src).parent
+    for p in lib:
+        if not (base / p).is_dir():
+            raise InputError(f"{where} library: {p!r} is not a folder ({(base / p).resolve()})")
+    out["library"] = list(lib)
     return out
 
 
@@ -532,6 +547,18 @@ def load_study(path: str | Path) -> Study:
         raise InputError(f"{src}: [drum] n_particles: {drum['n_particles']!r} must be > 0")
 
     exp = sec["experiment"]
+    presets_tab = data.get("presets", {})
+    measurement = parse_measurements(src, exp.pop("measurement", None), presets_tab if isinstance(presets_tab, dict)
+                                     else {})
+    angle = [m for m in measurement if m["observable"] == "dynamic_angle_deg" and "preset" not in m]
+    if "dynamic_angle_deg" not in exp:
+        if not angle:
+            raise InputError(f"{src}: [experiment]: no dynamic_angle_deg, and no [[experiment.measurement]] of "
+                             "observable dynamic_angle_deg at the study's own condition")
+        exp["dynamic_angle_deg"] = angle[0]["value"]
+    elif angle and float(exp["dynamic_angle_deg"]) != angle[0]["value"]:
+        raise InputError(f"{src}: [experiment] dynamic_angle_deg = {exp['dynamic_angle_deg']!r} but its "
+                         f"[[experiment.measurement]] says {angle[0]['value']!r}: give the angle once")
     for k, v in exp.items():
         _num(f"{src}: [experiment] {k}", v, integer=(k == "replicates"))
         if not 0 < v < (90 if k.endswith("_deg") else math.inf):
@@ -585,7 +612,8 @@ def load_study(path: str | Path) -> Study:
     speeds = _speeds_section(src, data.get("speeds"), presets, float(drum["speed_rpm"]))
     crosscheck = _crosscheck_section(src, data.get("crosscheck"), [f.key for f in factors], presets, des)
     return Study(path=p, name=str(study["name"]), title=str(study.get("title", "")), material=dict(mat),
-                 drum=dict(drum), experiment=dict(exp), factors=factors, design=dict(des),
+                 drum=dict(drum), experiment={**exp, **({"measurement": measurement} if measurement else {})},
+                 factors=factors, design=dict(des),
                  assumptions={k: dict(v) for k, v in assumptions.items()}, seed=int(seed),
                  presets={k: dict(v) for k, v in presets.items()}, paper=paper,
                  calibration=calibration, clump=clump, screen=screen, speeds=speeds, crosscheck=crosscheck,

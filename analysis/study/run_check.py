@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import gzip
-import hashlib
 import math
 import os
 import zlib
@@ -35,11 +34,7 @@ SNAPSHOT_HEADER = "x,y,z,r,particle"
 
 
 def _sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    return run_files.sha256_of(path)
 
 
 def _float(cell: str) -> float:

@@ -93,12 +93,17 @@ def file_digests(folder: str, skip: tuple[str, ...] = ("summary.json", "progress
         path = os.path.join(folder, name)
         if name in skip or not os.path.isfile(path):
             continue
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        out[name] = h.hexdigest()
+        out[name] = sha256_of(path)
     return out
+
+
+def sha256_of(path: str) -> str:
+    """The sha256 (hex) of a file's bytes, read in 1-MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def read_summary(folder: str) -> dict | None:

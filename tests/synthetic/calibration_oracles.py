@@ -52,3 +52,44 @@ def drum_failing(params: dict, seed: int) -> dict:
         return {"angle_deg": float("nan"), "se_deg": float("nan"), "wall_ratio": float("nan"),
                 "flags": ["failed: simulated crash"]}
     return drum(params, seed)
+
+
+# ---- several observables: the flowing layer's depth beside the angle ----------------------------------------
+DEPTH_SD = 0.05          # d_p, fill-to-fill scatter of the depth (the confirmed sets' replicate spread)
+
+
+def true_depth(p: dict) -> float:
+    """A depth that deepens with sliding friction and thins with rolling friction, as the committed paper_eq7
+    runs do along the 52.6-deg family (3.4 d_p at mu_s 0.39 to 4.1 at 0.98): it crosses the angle's contours."""
+    return 2.2 + 2.4 * p["static_friction"] - 3.0 * p["rolling_friction"]
+
+
+def _with_depth(params: dict, seed: int, depth: float, own_se: bool) -> dict:
+    r = drum(params, seed)
+    rng = np.random.default_rng(seed + 7919)
+    r["observables"] = {"flowing_layer_depth_dp": {"value": float(depth + DEPTH_SD * rng.standard_normal()),
+                                                   "se": DEPTH_SD if own_se else None},
+                        "com_angle_deg": {"value": float(r["angle_deg"] - 0.5), "se": None}}
+    return r
+
+
+def drum_depth(params: dict, seed: int) -> dict:
+    """The reference oracle with a flowing-layer depth that identifies (mu_s, mu_r) jointly with the angle."""
+    return _with_depth(params, seed, true_depth(params), own_se=False)
+
+
+def drum_flat_depth(params: dict, seed: int) -> dict:
+    """The reference oracle with a depth that carries no information on the factors (constant plus noise)."""
+    return _with_depth(params, seed, 3.7, own_se=True)
+
+
+def hello(params: dict, seed: int):
+    return "hello"
+
+
+def crashing(params: dict, seed: int) -> dict:
+    raise RuntimeError("simulator crashed")
+
+
+def bad_numbers(params: dict, seed: int) -> dict:
+    return {"angle_deg": 50.0, "se_deg": -1.0, "wall_ratio": 2.0, "flags": []}

@@ -30,8 +30,10 @@ def markdown(rec: dict, names: dict[str, str], units: dict[str, str] | None = No
     std = rec["standard"]
     free = rec["free"]
     cols = [names[k] for k in free]
-    lines = [f"Standard: replicated mean within {std['tol']:g} deg of {rec['target_deg']:g}, SE of the mean <= "
-             f"{std['se_max']:g} (the larger of the replicates' spread and the runs' own SEs), no flag, every "
+    what = ("every measurement above met: replicated mean within its band, SE of the mean <= its se_max"
+            if rec.get("measurements") else
+            f"replicated mean within {std['tol']:g} deg of {rec['target_deg']:g}, SE of the mean <= {std['se_max']:g}")
+    lines = [f"Standard: {what} (the larger of the replicates' spread and the runs' own SEs), no flag, every "
              f"replicate's wall layer turning at >= {std['wall_min']:g} of the drum's; proposals where the surrogate "
              f"gives P(wall ratio >= {std['wall_min']:g}) >= {std['p_min']:g}. Stopped: **{rec['stopped']}** after "
              f"{rec['new_evaluations']} new run(s) in {len(rec['rounds'])} round(s).", ""]
@@ -130,6 +132,90 @@ def family_figure(path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, angl
     ax.set_ylabel(labels[1])
     ax.legend(fontsize=7, loc="upper right", framealpha=0.85)
     ax.set_title("Sequential calibration: the target set where the bed turns with the drum", fontsize=9)
+    fig.tight_layout()
+    run_files.save_figure(fig, path, 120)
+    plt.close(fig)
+    return Path(path)
+
+
+# ---- the joint calibration's page and map -------------------------------------------------------------------
+def joint_markdown(rec: dict, names: dict[str, str]) -> list[str]:
+    """Lines of a joint calibration's section: its measurements and how the confirmed set meets them, whether
+    they identify one set, the 95 % region, each observable's surrogate."""
+    ms, reg = rec["measurements"], rec["region"]
+    ident = rec["identified"]
+    free = [names[k] for k in rec["free"]]
+    lines = [f"Aimed at {len(ms)} measurements at once. **Identified: {str(ident).lower()}** "
+             f"({'one set: the 95 % region is one piece no wider than' if ident else 'the 95 % region is not one piece no wider than'} "
+             f"{reg['identified_extent']:g} coded units in each free factor; the loop "
+             f"{'confirmed its mode' if rec['mode'] == 'identify' else 'traced the family along the angle'}).", ""]
+    conf = (rec.get("confirmed") or [None])[0]
+    rows = []
+    for m in ms:
+        lab = m["observable"] + (f"@{m['preset']}" if m.get("preset") else "")
+        got = (conf or {}).get("measurements", {}).get(lab) if conf else None
+        band = max(m["tol"], 2.0 * math.sqrt(m["se"] ** 2 + got["se"] ** 2)) if got else None
+        rows.append([f"`{lab}`", _f(m["value"], ".4g"), _f(m["se"], ".3g"), _f(m["tol"], ".3g"),
+                     _f(m["se_max"], ".3g"),
+                     f"{_f(got['mean'], '.4g')} +- {_f(got['se'], '.2g')} ({got['n']})" if got else "-",
+                     (_f(got["mean"] - m["value"], "+.3g") + f" (band {_f(band, '.3g')})") if got else "-"])
+    lines += md_table(["observable", "measured", "SE", "tol", "se_max", "confirmed set: mean +- SE (n)",
+                       "offset"], rows, "lrrrrrr") + [""]
+    ext = reg["extent_coded"]
+    lines += [f"95 % region ({reg['pieces']} piece(s)): " + "; ".join(
+        f"{names[k]} {reg['range'][names[k]][0]:.4g}-{reg['range'][names[k]][1]:.4g} ({ext[k]:.2f} coded)"
+        for k in rec["free"]) + "; mode " + ", ".join(f"{n} {reg['mode'][n]:.4g}" for n in free) + ".", ""]
+    if rec.get("stop_detail"):
+        lines += [f"Stopped because {rec['stop_detail']}.", ""]
+    sur = rec.get("surrogates") or {}
+    if sur:
+        lines += md_table(["surrogate", "turning runs", "fill-to-fill sd", "length scales (coded)"],
+                          [[f"`{k}`", str(v["n_runs"]), _f(v["scatter_sd"], ".3g"),
+                            ", ".join(f"{a} {b:g}" for a, b in v["length_scales"].items())] for k, v in sur.items()],
+                          "lrrl") + [""]
+    return lines
+
+
+def joint_figure(path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, fields: dict[str, np.ndarray],
+                 targets: dict[str, float], region: np.ndarray, p_ok: np.ndarray, p_min: float, wall_min: float,
+                 labels: Sequence[str], runs: Sequence[dict], confirmed: Sequence[dict]) -> Path:
+    """The joint calibration's map over the two free factors (physical units): the angle's and the depth's
+    surrogate contours (thin), each measured value's contour (thick), the 95 % region (hatched), the regime
+    boundary, the library's and the study's own runs, the confirmed set."""
+    colours = {"dynamic_angle_deg": "red", "flowing_layer_depth_dp": "tab:blue", "surface_velocity_m_s": "tab:green",
+               "com_angle_deg": "tab:purple"}
+    fig, ax = plt.subplots(figsize=(6.6, 5.2))
+    for name, z in fields.items():
+        z = np.round(z, 6)
+        c = colours.get(name, "0.3")
+        if name in ("dynamic_angle_deg", "flowing_layer_depth_dp"):
+            cs = ax.contour(grid_a, grid_b, z, levels=8, colors=c, linewidths=0.6, alpha=0.55)
+            ax.clabel(cs, fontsize=6, fmt="%.3g")
+        if name in targets:
+            ax.contour(grid_a, grid_b, z, levels=[targets[name]], colors=c, linewidths=2.2)
+            ax.plot([], [], color=c, lw=2.2, label=f"{name} = {targets[name]:g} (surrogate)")
+    ax.contourf(grid_a, grid_b, region.astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"])
+    ax.contour(grid_a, grid_b, region.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+    ax.plot([], [], color="k", lw=1.2, label="95 % region (hatched)")
+    ax.contour(grid_a, grid_b, np.round(p_ok, 6), levels=[p_min], colors="0.4", linewidths=1.2, linestyles="--")
+    ax.plot([], [], color="0.4", lw=1.2, ls="--", label=f"P(wall >= {wall_min:g}) = {p_min:g}")
+    lib = [r for r in runs if r["kind"] == "library"]
+    own = [r for r in runs if r["kind"] != "library"]
+    if lib:
+        ax.scatter([r["a"] for r in lib], [r["b"] for r in lib], marker="x", color="0.35", s=16, zorder=3,
+                   clip_on=False, label="library runs (projected)")
+    if own:
+        ax.scatter([r["a"] for r in own], [r["b"] for r in own], marker="o", color="orange", edgecolor="k", s=36,
+                   zorder=3, clip_on=False, label="this study's runs")
+    if confirmed:
+        ax.scatter([c["a"] for c in confirmed], [c["b"] for c in confirmed], marker="*", color="gold",
+                   edgecolor="k", s=240, zorder=4, clip_on=False, label="confirmed set")
+    ax.set_xlim(grid_a.min(), grid_a.max())
+    ax.set_ylim(grid_b.min(), grid_b.max())
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.85)
+    ax.set_title("Joint calibration: where every measurement is met at once", fontsize=9)
     fig.tight_layout()
     run_files.save_figure(fig, path, 120)
     plt.close(fig)

@@ -316,8 +316,15 @@ def write_outputs(study: Study, cal: Calibrator, stop: str, rep: Path, runs_dir:
     names = {f.key: f.name for f in study.factors}
     md = [f"# Sequential calibration: preset {runs_dir.name}", "",
           "Made by `make calibrate` (analysis.runs.calibrate); figure: [calibration.png](calibration.png); record: "
-          "[calibration.json](calibration.json).", ""] + cr.markdown(run_files.json_safe(result), names)
+          "[calibration.json](calibration.json).", ""]
+    if isinstance(cal, JointCalibrator):
+        md += ["## Several measurements at once", ""] + cr.joint_markdown(run_files.json_safe(result), names) + \
+              ["## The loop", ""]
+    md += cr.markdown(run_files.json_safe(result), names)
     run_files.write_text_atomic(str(rep / "calibration.md"), "\n".join(md) + "\n")
+    if isinstance(cal, JointCalibrator):
+        _joint_map(study, cal, result, rep / "calibration.png")
+        return result
     sur = cal.surrogate or cal.fit()
     fa, fb = (study.factor(k) for k in cal.space.free)
     g = np.linspace(-cal.space.bound, cal.space.bound, 101)
@@ -333,6 +340,25 @@ def write_outputs(study: Study, cal: Calibrator, stop: str, rep: Path, runs_dir:
                      cal.std.target, cal.std.p_min, cal.std.wall_min,
                      [f"{fa.name} [{fa.unit}]", f"{fb.name} [{fb.unit}]"], runs, conf)
     return result
+
+
+def _joint_map(study: Study, cal: JointCalibrator, result: dict, path: Path) -> None:
+    """calibration.png of a joint calibration: the region over the surrogates' contours, every run."""
+    from analysis.report import calibration_report as cr
+    post = cal.identified_now()
+    fa, fb = (study.factor(k) for k in cal.space.free)
+    A, B = np.meshgrid(post.axis, post.axis)
+    X = np.array([cal.space.point(a, b) for a, b in zip(A.ravel(), B.ravel())])
+    fields, targets = {}, {}
+    for m in cal.measurements:
+        fields[m.label] = cal.joint.predict(m, X)[0].reshape(A.shape)
+        targets[m.label] = m.value
+    ia, ib = study.factor_keys.index(fa.key), study.factor_keys.index(fb.key)
+    runs = [{"a": float(fa.to_physical(e.x[ia])), "b": float(fb.to_physical(e.x[ib])),
+             "kind": "library" if "/" in e.name else _kind(e.name)} for e in cal.evals if e.ok]
+    conf = [{"a": c["params"][fa.name], "b": c["params"][fb.name]} for c in result["confirmed"]]
+    cr.joint_figure(path, fa.to_physical(A), fb.to_physical(B), fields, targets, post.region, post.p_turning,
+                    cal.std.p_min, cal.std.wall_min, [f"{fa.name} [{fa.unit}]", f"{fb.name} [{fb.unit}]"], runs, conf)
 
 
 # ---- YADE mode ----------------------------------------------------------------------------------------------

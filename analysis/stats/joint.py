@@ -319,8 +319,17 @@ class JointCalibrator(Calibrator):
             raise InputError("calibrate: no measurement to aim at")
         super().__post_init__()
 
+    def _data_key(self) -> tuple:
+        return tuple((e.name, e.ok) for e in self.evals)
+
     def fit(self):
-        self.joint = fit_joint(self.evals, self.measurements, self.space.keys, self.std.turning_ratio, self.seed)
+        """The surrogates of every evaluation so far, refitted only when the evaluations changed (the report and
+        the verdicts ask for them several times a round)."""
+        key = self._data_key()
+        if self.joint is None or getattr(self, "_fitted_on", None) != key:
+            self.joint = fit_joint(self.evals, self.measurements, self.space.keys, self.std.turning_ratio, self.seed)
+            self._fitted_on = key
+            self._post = None
         self.surrogate = self.joint.regime
         return self.surrogate
 
@@ -353,8 +362,7 @@ class JointCalibrator(Calibrator):
             self.slots = [SlotState(f) for f in slot_fractions(n)]
 
     def propose(self, batch: int) -> tuple[list[Proposal], np.ndarray]:
-        self.fit()
-        post = posterior(self.joint, self.measurements, self.space, self.std, self.extent_max)
+        post = self.identified_now()
         exact = posterior(self.joint, self.measurements, self.space, self.std, self.extent_max, exact=True)
         self.last = {"now": post.summary(), "if_exact": exact.summary()}
         self.posterior_now = post
@@ -400,9 +408,10 @@ class JointCalibrator(Calibrator):
                     st = self.point_stats_all(s.point)
                     why = f"moved {moved:.2f} coded to the refitted mode"
                 else:
-                    why = f"replicate of its point ({_fmt_stats(st)})"
+                    why = f"its point ({_fmt_stats(st)})"
                 k = replicates_for(st, self.measurements, self.std, self.joint.scatter)
-                wants += [(s.point, f"{why} {st[self.measurements[0].label].n + r + 1}") for r in range(k)]
+                n0 = st[self.measurements[0].label].n
+                wants += [(s.point, f"replicate {n0 + r + 1}: {why}") for r in range(k)]
         else:
             for ab, sc in shrink_points(self.joint, self.measurements, self.space, self.std, post, batch, self.seed):
                 wants.append(([float(v) for v in self.space.point(*ab)],
@@ -419,6 +428,8 @@ class JointCalibrator(Calibrator):
         return proposals, np.zeros((0, 2))
 
     def identified_now(self) -> Posterior:
-        """The posterior of every evaluation so far (refitted)."""
+        """The posterior of every evaluation so far."""
         self.fit()
-        return posterior(self.joint, self.measurements, self.space, self.std, self.extent_max)
+        if getattr(self, "_post", None) is None:
+            self._post = posterior(self.joint, self.measurements, self.space, self.std, self.extent_max)
+        return self._post

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from analysis.report.markdown import md_table  # noqa: E402
+from analysis.results.residual_loop import regime_markdown  # noqa: E402
 from analysis.study import run_files  # noqa: E402
 
 
@@ -33,7 +34,7 @@ def markdown(rec: dict, command: str) -> str:
     for c in rec["candidates"]:
         if c["pending"]:
             rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])), "pending: runs "
-                         + ", ".join(map(str, c["pending"])), "", "", "", "", ""])
+                         + ", ".join(map(str, c["pending"])), "", "", "", "", "", ""])
             continue
         pr, pa, pt = c["predicted"], c["predicted_all"], c["points_rmse"]
         rows.append([f"`{c['preset']}`", ", ".join(map(str, c["points"])),
@@ -42,7 +43,7 @@ def markdown(rec: dict, command: str) -> str:
                      f"{_f(pt['change_se'], '.2f')})",
                      f"{_f(pr['rmse_now'], '.2f')} -> **{_f(pr['rmse'], '.2f')}** +- {_f(pr['rmse_se'], '.2f')}",
                      f"{_f(pa['rmse_now'], '.2f')} -> **{_f(pa['rmse'], '.2f')}** +- {_f(pa['rmse_se'], '.2f')}",
-                     _f(c["cost_core_h"], ".2f"), _f(c["cost_over_baseline"], ".2f")])
+                     _regime_cell(c["regime"]), _f(c["cost_core_h"], ".2f"), _f(c["cost_over_baseline"], ".2f")])
     lines += ["## Ranking", "", "Level = mean change at the candidate's points whose bed turns (no YADE flag) in "
               "both variants; a bed that crosses the slip boundary is listed below the table, not averaged in. "
               "RMSE at the points = against EDEM, "
@@ -51,9 +52,20 @@ def markdown(rec: dict, command: str) -> str:
               "and no change at the slipping beds it did not run (SE: every measured change redrawn within its "
               "SE); consistent-run = on the runs consistent in EDEM and in the model (a bed the candidate makes "
               "turn joins them), all-run = on every run but the paper's removed ones, flags ignored (it counts "
-              "the slipping beds' misses).", ""]
+              "the slipping beds' misses). Predicted regime agreement = the runs whose slip flag agrees with the "
+              "paper's * runs (\"complete particle slipping at wall\"), the candidate's own flag where it ran and "
+              "the baseline's elsewhere.", ""]
     lines += md_table(["candidate", "points", "level (deg)", "RMSE at the points", "predicted consistent-run RMSE",
-                       "predicted all-run RMSE", "cost (core-h)", "cost / baseline's"], rows) + [""]
+                       "predicted all-run RMSE", "predicted regime agreement", "cost (core-h)", "cost / baseline's"],
+                      rows) + [""]
+    done = [c for c in rec["candidates"] if not c["pending"]]
+    if done:
+        lines += ["Regime against the paper's * runs: the baseline's own, and each candidate's predicted for the "
+                  "full design (a bed made to turn where the paper's slips may match EDEM's angle without being "
+                  "EDEM's bed, so the regime is scored beside the RMSEs):"]
+        tables = {b: done[0]["regime"]["baseline"]}
+        tables.update({c["preset"]: c["regime"]["predicted"] for c in done})
+        lines += regime_markdown(tables) + [""]
     for c in rec["candidates"]:
         if not c["pending"] and c.get("regime_changes"):
             moved = [q for q in c["per_point"] if q["run"] in c["regime_changes"]]
@@ -73,12 +85,13 @@ def markdown(rec: dict, command: str) -> str:
                       "keeps the baseline's miss there.", ""]
     rec_ = rec.get("recommendation")
     if rec_:
-        on = {"consistent": "consistent-run", "all": "all-run"}.get(rec_.get("on"))
-        verdict = (f"**run the full design with it** (the {on} gain reaches {rec_['min_gain_deg']:g} deg)"
-                   if rec_["full_design"] else
-                   f"**no full design**: both gains are below {rec_['min_gain_deg']:g} deg")
-        lines += [f"Best: `{rec_['preset']}`, predicted gain {rec_['gain_deg']:+.2f} deg on the consistent-run "
-                  f"RMSE and {_f(rec_.get('gain_all_deg'))} deg on the all-run RMSE: {verdict}.", ""]
+        lines += [_verdict(rec_), ""]
+        for h in rec_.get("held_back", []):
+            if h["preset"] != rec_["preset"]:
+                lines += [f"`{h['preset']}` is held back: predicted gain {h['gain_deg']:+.2f} / "
+                          f"{h['gain_all_deg']:+.2f} deg, but regime agreement {h['regime_baseline']} -> "
+                          f"{h['regime_predicted']} of {h['regime_of']} (lost: runs {', '.join(map(str, h['lost']))}).",
+                          ""]
     if rec["pending"]:
         lines += [f"Pending (not ranked): {', '.join('`' + p + '`' for p in rec['pending'])}.", ""]
     for c in rec["candidates"]:
@@ -93,6 +106,35 @@ def markdown(rec: dict, command: str) -> str:
               _f(q["residual_after"]), f"{_f(q['change'])} +- {q['change_se']:.2f}", _f(q["cost_core_h"], ".2f")]
              for q in c["per_point"]]) + [""]
     return "\n".join(lines)
+
+
+def _regime_cell(g: dict) -> str:
+    """'27 -> **21** / 28 (-6)': the baseline's regime agreement and the candidate's predicted one."""
+    return (f"{g['baseline']['agree']} -> **{g['predicted']['agree']}** / {g['predicted']['of']} "
+            f"({-g['loss']:+d})")
+
+
+def _verdict(r: dict) -> str:
+    """The recommendation's sentence: the best candidate's gains, its regime agreement and what follows."""
+    on = {"consistent": "consistent-run", "all": "all-run"}.get(r.get("on"))
+    gain_ok = on is not None
+    regime = (f"regime agreement {r.get('regime_baseline', '-')} -> {r.get('regime_predicted', '-')} of "
+              f"{r.get('regime_of', '-')}")
+    allowed = r.get("max_regime_loss", 1)
+    if r["full_design"] and r.get("regime_reason"):
+        verdict = (f"**run the full design with it** (the {on} gain reaches {r['min_gain_deg']:g} deg), although "
+                   f"its {regime} loses more than {allowed} run; the study's reason: {r['regime_reason']}")
+    elif r["full_design"]:
+        verdict = (f"**run the full design with it** (the {on} gain reaches {r['min_gain_deg']:g} deg; {regime}, "
+                   f"at most {allowed} lost)")
+    elif gain_ok:
+        verdict = (f"**no full design**: its {on} gain reaches {r['min_gain_deg']:g} deg, but its {regime} loses "
+                   f"{r['regime_loss']} runs, more than the {allowed} allowed; it may run only with a reason that "
+                   f"outweighs them (study.toml [screen] regime_reasons)")
+    else:
+        verdict = f"**no full design**: both gains are below {r['min_gain_deg']:g} deg ({regime})"
+    return (f"Best: `{r['preset']}`, predicted gain {r['gain_deg']:+.2f} deg on the consistent-run RMSE and "
+            f"{_f(r.get('gain_all_deg'))} deg on the all-run RMSE: {verdict}.")
 
 
 def figure(rec: dict, path: str | Path) -> str:

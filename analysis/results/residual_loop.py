@@ -48,6 +48,48 @@ def residual_frame(study_dir: str | Path, presets: Sequence[str], flow: bool = T
     return df
 
 
+def regime_agreement(runs: Sequence[int], paper_slips: Sequence[bool], model_slips: Sequence[bool]) -> dict:
+    """The 2 x 2 table of a model's slip flag against the paper's * runs ("complete particle slipping at wall"),
+    run by run: the runs that slip in both, turn in both, slip in the paper only and in the model only, how many
+    agree and of how many. The * runs are data, as the angles are: a model that makes a bed turn where the paper
+    says it slips can match EDEM's angle there without reproducing EDEM's bed."""
+    runs = [int(r) for r in runs]
+    paper, model = [bool(x) for x in paper_slips], [bool(x) for x in model_slips]
+    if not len(runs) == len(paper) == len(model):
+        raise ValueError(f"regime_agreement: {len(runs)} runs, {len(paper)} paper flags, {len(model)} model flags")
+    cell = {"slip_both": [r for r, p, m in zip(runs, paper, model) if p and m],
+            "turn_both": [r for r, p, m in zip(runs, paper, model) if not p and not m],
+            "paper_slips_model_turns": [r for r, p, m in zip(runs, paper, model) if p and not m],
+            "model_slips_paper_turns": [r for r, p, m in zip(runs, paper, model) if m and not p]}
+    return {**cell, "agree": len(cell["slip_both"]) + len(cell["turn_both"]), "of": len(runs)}
+
+
+def regime_of(df: pd.DataFrame, preset: str, runs: Sequence[int] | None = None) -> dict:
+    """:func:`regime_agreement` of ``preset``'s own flags (``inconsistent_<preset>``) on ``runs`` (default:
+    every run it finished)."""
+    d = df[np.isfinite(df[f"inconsistent_{preset}"])]
+    if runs is not None:
+        d = d[d["run"].isin(list(runs))]
+    return regime_agreement(d["run"], d["edem_inconsistent"] == 1, d[f"inconsistent_{preset}"] == 1)
+
+
+def regime_markdown(tables: dict[str, dict]) -> list[str]:
+    """One 2 x 2 table per model (its slip flag against the paper's * runs), with the run numbers of the slips
+    in both and of each disagreement; the turning beds both agree on are counted."""
+    def cell(runs: Sequence[int], with_runs: bool = True) -> str:
+        if not runs:
+            return "0"
+        return f"{len(runs)}: {', '.join(map(str, runs))}" if with_runs else str(len(runs))
+
+    lines = []
+    for name, t in tables.items():
+        lines += ["", f"| `{name}`: **{t['agree']} / {t['of']}** agree | paper * (slips) | paper turns |",
+                  "|---|---|---|",
+                  f"| model slips | {cell(t['slip_both'])} | {cell(t['model_slips_paper_turns'])} |",
+                  f"| model turns | {cell(t['paper_slips_model_turns'])} | {cell(t['turn_both'], False)} |"]
+    return lines
+
+
 def errors(res: np.ndarray) -> dict[str, float]:
     """RMSE, mean (bias) and largest |residual| [deg] of the finite residuals; n."""
     r = np.asarray(res, float)
@@ -123,6 +165,7 @@ def compare(df: pd.DataFrame, before: str, after: str, target_deg: float, factor
             "yade_flagged": [int(r) for r in both.loc[both[f"inconsistent_{p}"] == 1, "run"]]}
         for p in (before, after)}
     out["flag_agreement"]["edem_flagged"] = [int(r) for r in both.loc[both["edem_inconsistent"] == 1, "run"]]
+    out["regime"] = {p: regime_of(both, p) for p in (before, after)}
     if len(both) >= 3:      # the residual's factor slopes before and after, on the same runs
         out["residual_on_common_runs"] = {before: regress_residual(both, before, factors),
                                           after: regress_residual(both, after, factors)}
@@ -289,6 +332,12 @@ def loop_markdown(res: dict, df: pd.DataFrame) -> str:
         lines += ["", f"Inconsistent runs: EDEM {_l(fa['edem_flagged'])}; YADE `{b}` {_l(fa[b]['yade_flagged'])} "
                   f"(agrees with EDEM's flag on {fa[b]['agree']} of {fa[b]['of']}); YADE `{a}` {_l(fa[a]['yade_flagged'])} "
                   f"(agrees on {fa[a]['agree']} of {fa[a]['of']})."]
+    rg = c.get("regime")
+    if rg:
+        lines += ["", "Regime against the paper's * runs (\"complete particle slipping at wall\"), run by run on these "
+                  "runs: a bed that turns where the paper's slips can match EDEM's angle without being EDEM's bed, so "
+                  "the regime is scored beside the RMSEs."]
+        lines += regime_markdown(rg)
     rc = c.get("residual_on_common_runs")
     if rc:
         lines += ["", "The residual against each factor alone on these runs (deg per coded unit, +- SE, p):", "",
@@ -349,8 +398,11 @@ def write_loop(study_dir: str, before: str | None, after: str | None, factor: st
     fig = residual_figure(df, [before, after], factor, os.path.join(out, "residual.png"))
     write_text_atomic(md, loop_markdown(safe, df))
     c = res["compare"]
+    rg = c["regime"]
     lines = [f"loop: runs {c['runs']}: RMSE vs EDEM {c['before']['rmse']:.2f} ({before}) -> "
-             f"{c['after']['rmse']:.2f} deg ({after}); change {c['change_after_minus_before']['mean']:+.2f} deg"]
+             f"{c['after']['rmse']:.2f} deg ({after}); change {c['change_after_minus_before']['mean']:+.2f} deg",
+             f"loop: regime agreement with the paper's * runs {rg[before]['agree']}/{rg[before]['of']} ({before}) -> "
+             f"{rg[after]['agree']}/{rg[after]['of']} ({after})"]
     if "centre_vs_experiment" in c:
         e = c["centre_vs_experiment"]
         lines.append(f"loop: centre point vs experiment {target:g}: {e['before_deg']:.2f} -> {e['after_deg']:.2f} deg")

@@ -9,7 +9,10 @@ variants: a bed the candidate moves across the slip boundary changes by far more
 stands for, and is reported on its own, not averaged in); at a slipping bed it did not simulate, no change. From
 that, two RMSEs against EDEM the full design would give are predicted: on the runs consistent in EDEM and the
 model (the loop's metric), and on all runs (the one that sees a slipping bed's miss); their SEs come from
-redrawing every measured change within its SE.
+redrawing every measured change within its SE. Beside them, the regime agreement the full design would give:
+how many runs' slip flags agree with the paper's * runs, with the candidate's own flag where it ran and the
+baseline's elsewhere. The angle of a bed made to turn where the paper's slips is not evidence for the model, so
+a candidate that loses more regime agreement than the study allows is not recommended unless the study says why.
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.errors import InputError
-from analysis.results.residual_loop import residual_frame
+from analysis.results.residual_loop import regime_agreement, regime_of, residual_frame
 
 DRAWS = 2000          # redraws of the measured angles for the SEs of the RMSE and its prediction
 SEED = 20261218
@@ -141,6 +144,7 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
                           "change": _rmse(after) - _rmse(before) if ok else math.nan,
                           "change_se": float(d_rmse.std(ddof=1)) if len(ok) else math.nan}
     out["predicted"], out["predicted_all"] = predict_rmse(df, b, pts, lv, rng, removed)
+    out["regime"] = predict_regime(df, b, pts)
     out["cost_core_h"] = float(np.nansum([q["cost_core_h"] for q in pts]))
     base = float(np.nansum([base_cost.get(q["run"], math.nan) for q in pts]))
     out["cost_over_baseline"] = out["cost_core_h"] / base if base > 0 else math.nan
@@ -205,6 +209,21 @@ def predict_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], lv: list[int]
     return cons, _predict(runs[keep], res[keep], slips[keep], pts, lv, draws)
 
 
+def predict_regime(df: pd.DataFrame, baseline: str, pts: list[dict]) -> dict:
+    """The regime agreement with the paper's * runs that the full design is predicted to give with the candidate
+    (its own flag at the runs it measured, the baseline's elsewhere: a run it did not measure is not claimed to
+    change regime), on every run the baseline finished; the baseline's own, the runs lost (the baseline agreed,
+    the candidate does not) and gained, and ``loss`` = baseline's agreement - the candidate's."""
+    base = regime_of(df, baseline)
+    d = df[np.isfinite(df[f"inconsistent_{baseline}"])]
+    measured = {q["run"]: q["flag_after"] for q in pts}
+    flags = [measured.get(int(r), bool(f == 1)) for r, f in zip(d["run"], d[f"inconsistent_{baseline}"])]
+    pred = regime_agreement(d["run"], d["edem_inconsistent"] == 1, flags)
+    agreed = lambda t: set(t["slip_both"] + t["turn_both"])        # noqa: E731
+    return {"baseline": base, "predicted": pred, "loss": base["agree"] - pred["agree"],
+            "lost": sorted(agreed(base) - agreed(pred)), "gained": sorted(agreed(pred) - agreed(base))}
+
+
 def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
     """Core-hours of each finished design run of ``preset`` (wall time x threads, from its summary)."""
     from analysis.results import runs_table
@@ -215,11 +234,15 @@ def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
 
 
 def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate], min_gain_deg: float,
-           points_why: Sequence[dict] = (), removed: Sequence[int] = ()) -> dict:
+           points_why: Sequence[dict] = (), removed: Sequence[int] = (), max_regime_loss: int = 1,
+           regime_reasons: dict[str, str] | None = None) -> dict:
     """The screen's record: every candidate measured (or pending), ranked by the predicted consistent-run
     RMSE (lowest first, ties by name), and the recommendation: a full design for a candidate only if it is
     predicted to take at least ``min_gain_deg`` off the consistent-run RMSE or off the all-run RMSE (the
-    second counts the slipping beds, the first cannot); of several, the one with the larger gain."""
+    second counts the slipping beds, the first cannot) and to lose at most ``max_regime_loss`` runs of regime
+    agreement with the paper's * runs, or the study gives in ``regime_reasons`` why it should run anyway (the
+    reason is carried to the page); of several, the one with the larger gain. A candidate whose gain qualifies
+    but whose regime does not is listed in ``held_back``."""
     if not candidates:
         raise InputError("screen: no candidate preset given")
     names = [c.preset for c in candidates]
@@ -233,16 +256,31 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
     rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng, removed)
             for c in candidates]
     ranked = sorted((r for r in rows if not r["pending"]), key=lambda r: (round(r["predicted"]["rmse"], 9), r["preset"]))
+    reasons = dict(regime_reasons or {})
     rec = None
     if ranked:
         def gains(r: dict) -> tuple[float, float]:
             return r["predicted"]["gain"], r["predicted_all"]["gain"]
-        qualify = [r for r in ranked if max(gains(r)) >= min_gain_deg]
+
+        def regime_ok(r: dict) -> bool:
+            return r["regime"]["loss"] <= max_regime_loss or r["preset"] in reasons
+        gaining = [r for r in ranked if max(gains(r)) >= min_gain_deg]
+        qualify = [r for r in gaining if regime_ok(r)]
         best = max(qualify, key=lambda r: max(gains(r))) if qualify else ranked[0]
         g, g_all = gains(best)
+        rg = best["regime"]
         rec = {"preset": best["preset"], "gain_deg": g, "gain_all_deg": g_all, "min_gain_deg": min_gain_deg,
-               "full_design": bool(max(g, g_all) >= min_gain_deg),
-               "on": "consistent" if g >= min_gain_deg else ("all" if g_all >= min_gain_deg else None)}
+               "full_design": bool(max(g, g_all) >= min_gain_deg and regime_ok(best)),
+               "on": "consistent" if g >= min_gain_deg else ("all" if g_all >= min_gain_deg else None),
+               "max_regime_loss": int(max_regime_loss), "regime_baseline": rg["baseline"]["agree"],
+               "regime_predicted": rg["predicted"]["agree"], "regime_of": rg["predicted"]["of"],
+               "regime_loss": rg["loss"],
+               "regime_reason": reasons.get(best["preset"]) if rg["loss"] > max_regime_loss else None,
+               "held_back": [{"preset": r["preset"], "gain_deg": gains(r)[0], "gain_all_deg": gains(r)[1],
+                              "regime_baseline": r["regime"]["baseline"]["agree"],
+                              "regime_predicted": r["regime"]["predicted"]["agree"],
+                              "regime_of": r["regime"]["predicted"]["of"], "lost": r["regime"]["lost"]}
+                             for r in gaining if not regime_ok(r)]}
     return {"baseline": baseline, "points": list(points_why), "candidates": rows,
             "ranking": [r["preset"] for r in ranked], "pending": [r["preset"] for r in rows if r["pending"]],
             "recommendation": rec}

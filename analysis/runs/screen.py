@@ -66,7 +66,8 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
                                  report=False, out=out))
     study = load_study(study_dir)
     rec = sc.screen(study_dir, base, cands, float(study.screen.get("min_gain_deg", 1.0)), why,
-                    study.paper.get("removed_runs", ()))
+                    study.paper.get("removed_runs", ()), int(study.screen.get("max_regime_loss", 1)),
+                    study.screen.get("regime_reasons", {}))
     rec["made"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     folder = Path(out_dir or os.path.join(study.directory, "report", "model_loop", "screen"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -78,16 +79,19 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
         if c["pending"]:
             print(f"[screen] {c['preset']}: pending runs {','.join(map(str, c['pending']))}", file=out)
             continue
-        p, a = c["predicted"], c["predicted_all"]
+        p, a, g = c["predicted"], c["predicted_all"], c["regime"]
         print(f"[screen] {c['preset']}: level {c['level']['mean']:+.2f} +- {c['level']['se']:.2f} deg; predicted "
               f"consistent-run RMSE {p['rmse_now']:.2f} -> {p['rmse']:.2f} +- {p['rmse_se']:.2f}, all-run "
-              f"{a['rmse_now']:.2f} -> {a['rmse']:.2f} +- {a['rmse_se']:.2f} deg; {c['cost_core_h']:.2f} core-h",
-              file=out)
+              f"{a['rmse_now']:.2f} -> {a['rmse']:.2f} +- {a['rmse_se']:.2f} deg; regime agreement "
+              f"{g['baseline']['agree']} -> {g['predicted']['agree']} of {g['predicted']['of']}; "
+              f"{c['cost_core_h']:.2f} core-h", file=out)
     r = rec["recommendation"]
     if r:
+        why = (f"gain < {r['min_gain_deg']:g} deg" if max(r["gain_deg"], r["gain_all_deg"]) < r["min_gain_deg"]
+               else f"regime agreement {r['regime_baseline']} -> {r['regime_predicted']}, more than "
+                    f"{r['max_regime_loss']} lost")
         print(f"[screen] best {r['preset']} (gain {r['gain_deg']:+.2f} consistent-run, {r['gain_all_deg']:+.2f} "
-              f"all-run deg): "
-              + ("run its full design" if r["full_design"] else f"no full design (gain < {r['min_gain_deg']:g} deg)"),
+              f"all-run deg): " + ("run its full design" if r["full_design"] else f"no full design ({why})"),
               file=out)
     print(f"[screen] wrote {folder}/screen.json, screen.md, screen.png", file=out, flush=True)
     return 1 if rc or rec["pending"] else 0

@@ -367,6 +367,8 @@ SCREEN_DEFAULTS: dict[str, Any] = {
     "centre": True,           # ... the first centre point,
     "slipping": 1,            # ... and this many beds the baseline flags (largest misses first)
     "min_gain_deg": 1.0,      # a full design is recommended when the predicted consistent-run RMSE drops this much
+    "max_regime_loss": 1,     # ... and the predicted agreement with the reference's slip flags falls by at most this
+    "regime_reasons": {},     # preset -> why it should run although it loses more regime agreement (shown on the page)
 }
 
 
@@ -392,6 +394,15 @@ def _screen_section(src: str, table: Any, factor_keys: list[str], presets: dict)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= float(v) < 90:
         raise InputError(f"{where} min_gain_deg = {v!r} must be a number in [0, 90)")
     out["min_gain_deg"] = float(v)
+    v = out["max_regime_loss"]
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise InputError(f"{where} max_regime_loss = {v!r} must be an integer >= 0 (runs)")
+    reasons = out["regime_reasons"]
+    if not isinstance(reasons, dict) or any(not isinstance(k, str) or k not in presets for k in reasons) \
+            or any(not isinstance(t, str) or not t.strip() for t in reasons.values()):
+        raise InputError(f"{where} regime_reasons = {reasons!r} must be a table of preset = \"why it should run "
+                         f"anyway\" (presets: {', '.join(sorted(presets)) or 'none'})")
+    out["regime_reasons"] = dict(reasons)
     return out
 
 

@@ -6,10 +6,12 @@ give that residual back, its slope on the factor it was built from, and the erro
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from analysis.results import residual_loop as mr
 from analysis.errors import InputError
+from analysis.paths import ROOT
 
 from tests.synthetic.fake_runs import T2, make_study, write_fake_run
 
@@ -196,3 +198,47 @@ def test_surfaces_term_by_term_against_the_table2_refit(tmp_path):
     assert rows["x1:x2"]["eq13"] == pytest.approx(1.156) and rows["x3"]["eq13"] == 0.0
     md = "\n".join(mr.surfaces_markdown(sfc))
     assert f"| Intercept | {rows['Intercept']['before']:+.2f} | {rows['Intercept']['before'] + 2:+.2f} |" in md
+
+
+def test_regime_agreement_is_the_2x2_table_with_run_numbers():
+    """Six runs, the paper's * on 1-3, the model's flag on 1, 3, 5: slip in both 1, 3; turn in both 4, 6; the
+    paper's bed slips and the model's turns at 2; the model's slips where the paper's turns at 5; 4 of 6 agree."""
+    t = mr.regime_agreement([1, 2, 3, 4, 5, 6], [1, 1, 1, 0, 0, 0], [True, False, True, False, True, False])
+    assert t == {"slip_both": [1, 3], "turn_both": [4, 6], "paper_slips_model_turns": [2],
+                 "model_slips_paper_turns": [5], "agree": 4, "of": 6}
+    md = "\n".join(mr.regime_markdown({"m": t}))
+    assert "| `m`: **4 / 6** agree | paper * (slips) | paper turns |" in md
+    assert "| model slips | 2: 1, 3 | 1: 5 |" in md and "| model turns | 1: 2 | 2 |" in md
+    with pytest.raises(ValueError, match="2 runs, 1 paper flags"):
+        mr.regime_agreement([1, 2], [1], [0, 0])
+
+
+ACEROLA = ROOT / "studies" / "acerola_ccd"
+
+
+def _committed_table(preset):
+    """The preset's collected results table as committed (results/<preset>/, else its report's copy)."""
+    for sub in ("results", "report"):
+        path = ACEROLA / sub / preset / "results.csv"
+        if path.exists():
+            return pd.read_csv(path)
+    raise AssertionError(f"no committed results table of {preset}")
+
+
+@pytest.mark.parametrize("preset,agree,slip_both,paper_only,model_only", [
+    ("paper", 21, [21], [1, 2, 5, 6, 9, 10, 14], []),
+    ("paper_eq7", 27, [1, 2, 5, 6, 9, 10, 14, 21], [], [13]),
+    ("paper_eq7_wall05", 20, [], [1, 2, 5, 6, 9, 10, 14, 21], []),
+])
+def test_the_acerola_models_regime_against_the_papers_stars(preset, agree, slip_both, paper_only, model_only):
+    """The paper's * runs (table2.csv's inconsistent column: 1, 2, 5, 6, 9, 10, 14, 21) against each model's own
+    slip flag in its committed results table, and the same from the loop's own frame of the run summaries."""
+    t2 = pd.read_csv(ACEROLA / "table2.csv", comment="#").set_index("run")
+    assert sorted(t2.index[t2["inconsistent"] == 1]) == [1, 2, 5, 6, 9, 10, 14, 21]
+    res = _committed_table(preset).set_index("run").reindex(t2.index)
+    assert len(res) == 28 and res["inconsistent"].notna().all()
+    t = mr.regime_agreement(t2.index, t2["inconsistent"] == 1, res["inconsistent"] == 1)
+    assert (t["agree"], t["of"]) == (agree, 28)
+    assert t["slip_both"] == slip_both and t["paper_slips_model_turns"] == paper_only
+    assert t["model_slips_paper_turns"] == model_only
+    assert mr.regime_of(mr.residual_frame(ACEROLA, [preset], flow=False), preset) == t

@@ -193,5 +193,67 @@ def test_a_bed_made_to_turn_joins_the_consistent_runs_and_the_all_run_rmse_count
     r = sc.screen(study, BASE, [sc.Candidate(WIN, tuple(pts))], 0.5, removed=[21])["recommendation"]
     assert r["full_design"] and r["on"] == "all" and r["gain_all_deg"] == pytest.approx(a["rmse_now"] - a["rmse"])
     assert not rec["recommendation"]["full_design"] and rec["recommendation"]["on"] is None
+    # the regime: the baseline agrees with the paper's * on 27 of 28 (13 slips, EDEM's turns); the candidate
+    # mends 13 and loses 14 and 10 (the paper's beds slip there): 26, one lost, which the rule allows
+    g = win["regime"]
+    assert (g["baseline"]["agree"], g["predicted"]["agree"], g["predicted"]["of"], g["loss"]) == (27, 26, 28, 1)
+    assert g["lost"] == [10, 14] and g["gained"] == [13] and g["predicted"]["model_slips_paper_turns"] == []
+    assert r["regime_loss"] == 1 and r["regime_reason"] is None and r["held_back"] == []
     page = screen_report.markdown(rec, "make screen")
+    assert "| 27 -> **26** / 28 (-1) |" in page
     assert "13 joined" in page and "slipping bed(s) 1, 2, 5, 6, 9" in page and "both gains are below 1" in page
+
+
+def _all_stars_turn(study, runs):
+    """The winner's changes at the usual points, and every * run in ``runs`` made to turn at EDEM's angle."""
+    t2 = T2.set_index("run")
+    write(study, WIN, [r for r in POINTS if r not in runs], lambda r: WIN_CHANGE[r])
+    for r in runs:
+        write_fake_run(study, r, t2.at[r, "phi"], SD, "ok", [], preset=WIN)
+    return tuple(POINTS) + tuple(r for r in runs if r not in POINTS)
+
+
+def test_a_candidate_that_loses_regime_agreement_is_held_back_unless_the_study_says_why(study):
+    """The baseline's flags are the paper's * runs (28 of 28 agree). The winner gains on both RMSEs, and makes
+    the * beds 14, 1, 2 turn (14 among its points, 1 and 2 added): 25 of 28, three lost, more than the one the
+    rule allows: no full design, and the page says so. With a reason in the study, the same candidate runs and
+    the page carries the reason."""
+    pts = _all_stars_turn(study, [14, 1, 2])
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, pts)], 1.0, removed=[21])
+    win, r = rec["candidates"][0], rec["recommendation"]
+    assert win["regime"]["baseline"]["agree"] == 28 and win["regime"]["predicted"]["agree"] == 25
+    assert win["regime"]["lost"] == [1, 2, 14] and win["regime"]["predicted"]["paper_slips_model_turns"] == [1, 2, 14]
+    assert win["predicted"]["gain"] >= 1.0                # the RMSE alone would have recommended it
+    assert not r["full_design"] and r["regime_loss"] == 3 and [h["preset"] for h in r["held_back"]] == [WIN]
+    page = screen_report.markdown(rec, "make screen")
+    assert "**no full design**" in page and "loses 3 runs, more than the 1 allowed" in page
+    assert "| model turns | 3: 1, 2, 14 |" in page and "| 28 -> **25** / 28 (-3) |" in page
+    why = "EDEM's slipping angles are the paper's own measurement error"
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, pts)], 1.0, removed=[21], regime_reasons={WIN: why})
+    r = rec["recommendation"]
+    assert r["full_design"] and r["regime_reason"] == why and r["held_back"] == []
+    assert why in screen_report.markdown(rec, "make screen")
+    # a looser rule lets three lost runs pass without a reason
+    assert sc.screen(study, BASE, [sc.Candidate(WIN, pts)], 1.0, removed=[21], max_regime_loss=3)[
+        "recommendation"]["full_design"]
+
+
+def test_one_lost_regime_run_is_allowed(study):
+    pts = _all_stars_turn(study, [14])
+    r = sc.screen(study, BASE, [sc.Candidate(WIN, pts)], 1.0, removed=[21])["recommendation"]
+    assert r["full_design"] and (r["regime_baseline"], r["regime_predicted"], r["regime_loss"]) == (28, 27, 1)
+    assert r["regime_reason"] is None
+
+
+def test_the_committed_screen_holds_wall05_back_on_the_regime():
+    """On the committed runs, paper_eq7_wall05 gains 2.3 deg on the all-run RMSE but makes the seven * beds at
+    mu_s 0.2 turn: predicted regime agreement 27 -> 21 of 28 (run 21, not screened, keeps the baseline's flag),
+    so the screen recommends no full design with it."""
+    study = "studies/acerola_ccd"
+    base, why, cands = runs_screen.plan(study, ["paper_eq7_wall05@16,22,23,24,27,14,13,1,2,5,6,9,10"])
+    rec = sc.screen(study, base, cands, 1.0, why, removed=[21])
+    g, r = rec["candidates"][0]["regime"], rec["recommendation"]
+    assert (g["baseline"]["agree"], g["predicted"]["agree"], g["predicted"]["of"]) == (27, 21, 28)
+    assert g["lost"] == [1, 2, 5, 6, 9, 10, 14] and g["gained"] == [13]
+    assert rec["candidates"][0]["predicted_all"]["gain"] > 2.0
+    assert r["preset"] == "paper_eq7_wall05" and not r["full_design"] and r["regime_loss"] == 6

@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from analysis.report.markdown import md_table  # noqa: E402
 from analysis.study import run_files  # noqa: E402
@@ -51,15 +52,18 @@ def markdown(rec: dict, names: list[str], command: str) -> str:
     lines += md_table(header, rows + [sp]) + [""]
     best = rec["most_telling"]
     if best is None:
-        lines += ["No other speed measured for every set yet: the speed that tells the sets apart is not known.", ""]
+        lines += ["No other speed measured for every set yet: the speed at which their angles part is not known.",
+                  ""]
     else:
-        clear = best["z"] >= 2.0
-        lines += [f"**The sets differ most at {best['rpm']:g} rpm**: set {best['high_set']} stands "
+        lines += [f"The sets' angles differ most at {best['rpm']:g} rpm: set {best['high_set']} stands "
                   f"{best['spread_deg']:.2f} +- {best['se_deg']:.2f} deg above set {best['low_set']} "
-                  f"(z {best['z']:.1f}). " + (
-                      f"A measured angle at {best['rpm']:g} rpm is the experiment that chooses among them."
-                      if clear else "That is within two SEs: more replicates, or another speed, are needed "
-                      "before a measurement there could choose among them."), ""]
+                  f"(z {best['z']:.1f}).", ""]
+    nxt = rec.get("next")
+    if nxt:
+        lines += [f"**The measurement that tells them apart** is not necessarily an angle: every observable at "
+                  f"every speed is ranked in [measurements.md](measurements.md). Best: `{nxt['observable']}` at "
+                  f"{nxt['rpm']:g} rpm, z {nxt['z']:.1f} (closest two sets z {nxt['closest_pair_z']:.1f}), "
+                  f"{nxt['extra_runs']} extra run(s).", ""]
     return "\n".join(lines)
 
 
@@ -81,6 +85,70 @@ def figure(rec: dict, path: str | Path, names: list[str]) -> str:
     ax.set_ylabel("dynamic angle of repose (deg)")
     ax.set_title(f"The confirmed sets of {rec['base']} at other speeds")
     ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    out = run_files.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return out
+
+
+# ---- which measurement to make next (analysis.results.next_measurement) -------------------------------------
+def next_markdown(rec: dict, command: str) -> str:
+    """measurements.md: every observable at every condition, ranked by how clearly it tells the family apart."""
+    lines = [f"# Which measurement to make next: the confirmed family of `{rec['base']}`", "",
+             f"Made {rec.get('made', '-')} by `{command}` from the runs already made: the {rec['n_sets']} confirmed "
+             f"sets' own runs at the calibration's speed and their runs at the `[speeds]` presets. All give the "
+             "measured angle at the calibration's speed. For each observable (docs/observables.md) and condition: "
+             "each set's mean +- SE (fill-to-fill sd pooled over the sets' replicates, over sqrt n), the spread "
+             "max - min with its SE and z, the closest two sets' z, and the cost of the measurement in extra runs "
+             "of the model (0: an observable of the runs already made; one run a set: another speed). Figure: "
+             "[measurements.png](measurements.png).", ""]
+    for s in rec["sets"]:
+        lines.append(f"- set {s['set']}: " + ", ".join(f"{k} {v:.4g}" for k, v in s["params"].items()
+                                                      if k in ("static_friction", "rolling_friction")))
+    lines.append("")
+    best = rec["best"]
+    if best:
+        lines += [f"**Best next measurement: `{best['observable']}` at {best['rpm']:g} rpm (`{best['preset']}`)**: "
+                  f"spread {best['spread']:.4g} +- {best['se']:.2g} (z {best['z']:.1f}; the closest two sets "
+                  f"z {best['closest_pair_z']:.1f}), cost **{best['extra_runs']} extra run(s)**"
+                  + (" (it is in the runs the calibration already made)" if best["extra_runs"] == 0 else "") + ".",
+                  ""]
+    rows = []
+    for i, e in enumerate(rec["ranked"], 1):
+        sp = e["spread"]
+        rows.append([str(i), f"`{e['observable']}`" + ("" if e["lab"] else " (not a lab measurement)"),
+                     f"{e['rpm']:g} (`{e['preset']}`)", str(e["extra_runs"])]
+                    + [f"{p['mean']:.4g} +- {p['se']:.2g} ({p['n']})" for p in e["sets"]]
+                    + [f"{sp['spread']:.4g} +- {sp['se']:.2g}", f"{sp['z']:.1f}", f"{sp['closest_pair_z']:.1f}"])
+    lines += md_table(["rank", "observable", "rpm", "extra runs"] + [f"set {s['set']}" for s in rec["sets"]]
+                      + ["spread", "z", "closest pair z"], rows,
+                      "llrr" + "r" * len(rec["sets"]) + "rrr") + [""]
+    if rec["unranked"]:
+        lines += ["Not ranked (a set without two runs there): " + ", ".join(
+            f"`{u['observable']}` at `{u['preset']}`" for u in rec["unranked"]) + ".", ""]
+    return "\n".join(lines)
+
+
+def next_figure(rec: dict, path: str | Path) -> str:
+    """z of every ranked measurement (log scale), coloured by its cost; the closest pair's z as a tick."""
+    ranked = [e for e in rec["ranked"] if e["lab"]]
+    fig, ax = plt.subplots(figsize=(6.8, 0.32 * len(ranked) + 1.4))
+    labels = [f"{e['observable']} @ {e['rpm']:g} rpm" for e in ranked]
+    z = [max(e["spread"]["z"], 1e-2) for e in ranked]
+    pz = [max(e["spread"]["closest_pair_z"], 1e-2) for e in ranked]
+    colours = ["tab:green" if e["extra_runs"] == 0 else "tab:orange" for e in ranked]
+    y = np.arange(len(ranked))[::-1]
+    ax.barh(y, z, color=colours)
+    ax.scatter(pz, y, marker="|", s=160, color="k", zorder=3, label="closest two sets' z")
+    ax.axvline(2.0, color="0.4", ls="--", lw=1)
+    ax.set_yticks(y)
+    ax.set_yticklabels(labels, fontsize=7)
+    ax.set_xscale("log")
+    ax.set_xlabel("z of the spread between the sets (log)")
+    ax.bar(0, 0, color="tab:green", label="0 extra runs (same runs)")
+    ax.bar(0, 0, color="tab:orange", label="one run a set (another speed)")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"What tells the {rec['n_sets']} confirmed sets of {rec['base']} apart", fontsize=9)
     fig.tight_layout()
     out = run_files.save_figure(fig, path, dpi=110)
     plt.close(fig)

@@ -65,9 +65,16 @@ def _file_logs(base_logs: Path, runs: list[tuple[int, str, str]]) -> None:
 
 def write_report(study: Study, command: str) -> Path:
     """report/<base>/speeds.{json,md,png} from the calibration and the runs that exist; the page's path."""
-    rec = {"made": time.strftime("%Y-%m-%d %H:%M %Z"), **speeds.speeds_record(study)}
+    from analysis.results import next_measurement
+    made = time.strftime("%Y-%m-%d %H:%M %Z")
+    nxt = {"made": made, **next_measurement.rank(study)}
+    rec = {"made": made, **speeds.speeds_record(study), "next": nxt["best"]}
     rep = study.directory / "report" / rec["base"]
     rep.mkdir(parents=True, exist_ok=True)
+    run_files.write_text_atomic(str(rep / "measurements.json"), run_files.report_json(nxt))
+    run_files.write_text_atomic(str(rep / "measurements.md"),
+                                speeds_report.next_markdown(run_files.json_safe(nxt), command) + "\n")
+    speeds_report.next_figure(nxt, rep / "measurements.png")
     names = [study.factor(k).name for k in study.calibration.get("free", [])]
     run_files.write_text_atomic(str(rep / "speeds.json"), run_files.report_json(rec))
     run_files.write_text_atomic(str(rep / "speeds.md"), speeds_report.markdown(run_files.json_safe(rec), names,

@@ -167,6 +167,17 @@ def joint_markdown(rec: dict, names: dict[str, str]) -> list[str]:
         for k in rec["free"]) + "; mode " + ", ".join(f"{n} {reg['mode'][n]:.4g}" for n in free) + ".", ""]
     if rec.get("stop_detail"):
         lines += [f"Stopped because {rec['stop_detail']}.", ""]
+    nxt = rec.get("next_measurement") or {}
+    if nxt.get("ranked"):
+        b = nxt.get("best")
+        lines += [("**The measurement that would identify one set:** " + (
+            f"`{b['observable']}` (the confirmed sets' means {b['spread']:.4g} +- {b['se']:.2g} apart, z "
+            f"{b['z']:.1f}; the closest two z {b['closest_pair_z']:.1f}), from the runs already made."
+            if b else "none of the runs' other observables tells the sets apart.")), ""]
+        lines += md_table(["observable", "measured here", "spread", "z", "closest pair z"],
+                          [[f"`{r['observable']}`", "yes" if r["measured"] else "no",
+                            f"{r['spread']:.4g} +- {r['se']:.2g}", _f(r["z"], ".1f"), _f(r["closest_pair_z"], ".1f")]
+                           for r in nxt["ranked"]], "llrrr") + [""]
     sur = rec.get("surrogates") or {}
     if sur:
         lines += md_table(["surrogate", "turning runs", "fill-to-fill sd", "length scales (coded)"],

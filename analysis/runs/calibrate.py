@@ -249,7 +249,29 @@ def joint_record(study: Study, cal: JointCalibrator) -> dict:
                        "mode": {fa.name: float(fa.to_physical(post.mode[0])),
                                 fb.name: float(fb.to_physical(post.mode[1]))},
                        "identified_extent": cal.extent_max},
-            "surrogates": cal.joint.describe(list(cal.space.keys))}
+            "surrogates": cal.joint.describe(list(cal.space.keys)),
+            **({"next_measurement": family_next(cal)} if cal.mode == "family" else {})}
+
+
+def family_next(cal: JointCalibrator) -> dict:
+    """For a family the measurements leave: every observable of the confirmed sets' own runs ranked by how clearly
+    it tells the sets apart (analysis.results.next_measurement's statistics); the first is the measurement that
+    would identify one set. Empty until two sets are confirmed."""
+    from analysis.results.next_measurement import set_stats, spread_of
+    sets = [(i + 1, cal.at(cal.slots[i].point)) for i in cal.confirmed()]
+    if len(sets) < 2:
+        return {"ranked": [], "best": None}
+    names = sorted({"dynamic_angle_deg", *(k for _, ev in sets for e in ev for k in e.obs)})
+    measured = {m.observable for m in cal.measurements if m.preset is None}
+    ranked = []
+    for n in names:
+        vals = [[(v, s) for v, s in (e.value(n) for e in ev if e.ok) if math.isfinite(v)] for _, ev in sets]
+        sp = spread_of(set_stats(vals), [k for k, _ in sets])
+        if sp is not None:
+            ranked.append({"observable": n, "measured": n in measured, **sp})
+    ranked.sort(key=lambda r: -r["closest_pair_z"])
+    best = next((r for r in ranked if not r["measured"]), None)
+    return {"ranked": ranked, "best": best}
 
 
 # ---- what the report shows ----------------------------------------------------------------------------------

@@ -288,12 +288,14 @@ def joint_verdict(stats: dict[str, PointStats], ms: Sequence[Measurement], std: 
 
 
 def replicates_for(stats: dict[str, PointStats], ms: Sequence[Measurement], std: Standard,
-                   scatter: dict[str, float]) -> int:
-    """More replicates a point is expected to need for every measurement's SE to reach its se_max (>= 1)."""
+                   scatter: dict[str, float], typical_se: dict[str, float] | None = None) -> int:
+    """More replicates a point is expected to need for every measurement's SE to reach its se_max (>= 1); a point
+    with no run yet counts a run's ``typical_se`` (the median SE runs give of their own), else the scatter."""
+    typical_se = typical_se or {}
     need = std.min_replicates
     for m in ms:
         ps = stats[m.label]
-        run_se = ps.se_runs * math.sqrt(ps.n) if ps.n else scatter.get(m.label, 0.0)
+        run_se = ps.se_runs * math.sqrt(ps.n) if ps.n else typical_se.get(m.label, scatter.get(m.label, 0.0))
         need = max(need, math.ceil((run_se / m.se_max) ** 2 - 1e-9))
     n = stats[ms[0].label].n
     return max(1, min(need, std.max_replicates) - n)
@@ -347,6 +349,15 @@ class JointCalibrator(Calibrator):
         st = self.point_stats_all(s.point)
         return joint_verdict(st, self.measurements, self.std), st[self.measurements[0].label]
 
+    def typical_se(self) -> dict[str, float]:
+        """Each measurement's median own SE over the runs that give one (the angle's: about 0.6 deg a 5-s run)."""
+        out = {}
+        for m in self.measurements:
+            se = [s for s in (e.value(m.observable)[1] for e in self.evals if e.ok) if math.isfinite(s)]
+            if se:
+                out[m.label] = max(float(np.median(se)), self.joint.scatter.get(m.label, 0.0))
+        return out
+
     def round_extra(self) -> dict:
         return {"mode": self.mode, "posterior": self.last}
 
@@ -392,7 +403,7 @@ class JointCalibrator(Calibrator):
                     return [], np.zeros((0, 2))
                 s.point = [float(v) for v in x_mode]
                 st = self.point_stats_all(s.point)
-                k = replicates_for(st, self.measurements, self.std, self.joint.scatter)
+                k = replicates_for(st, self.measurements, self.std, self.joint.scatter, self.typical_se())
                 why = ("the identified region's mode" if verdict == "empty"
                        else "the refitted mode: the last point was rejected")
                 wants += [(s.point, f"{why}, replicate {r + 1}") for r in range(k)]

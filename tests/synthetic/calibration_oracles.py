@@ -69,8 +69,20 @@ def _with_depth(params: dict, seed: int, depth: float, own_se: bool) -> dict:
     rng = np.random.default_rng(seed + 7919)
     r["observables"] = {"flowing_layer_depth_dp": {"value": float(depth + DEPTH_SD * rng.standard_normal()),
                                                    "se": DEPTH_SD if own_se else None},
-                        "com_angle_deg": {"value": float(r["angle_deg"] - 0.5), "se": None}}
+                        "com_angle_deg": {"value": float(r["angle_deg"] - 0.5), "se": None},
+                        "surface_velocity_m_s": {"value": float(true_velocity(params)
+                                                                + VELOCITY_SD * rng.standard_normal()),
+                                                 "se": None}}
     return r
+
+
+VELOCITY_SD = 0.005      # m/s, fill-to-fill scatter of the surface velocity
+
+
+def true_velocity(p: dict) -> float:
+    """A surface velocity that rises with sliding friction (measured by no test study: the observable a family
+    left by an uninformative depth should name as the one that would identify it)."""
+    return 0.3 + 0.2 * p["static_friction"]
 
 
 def drum_depth(params: dict, seed: int) -> dict:

@@ -76,7 +76,12 @@ def test_an_uninformative_second_observable_leaves_a_family(tmp_path):
         assert abs(oracles.true_angle(c["params"]) - 52.6) <= 0.6
         assert oracles.true_wall(c["params"]) >= 0.8
     mus = sorted(c["params"]["static_friction"] for c in res["confirmed"])
-    assert mus[-1] - mus[0] > 0.1 or len(mus) == 1       # spread along the family, not one point
+    assert len(mus) >= 2 and mus[-1] - mus[0] > 0.1       # spread along the family, not one point
+    # the measurement that would identify one set: the oracle's surface velocity rises with mu_s along the family
+    best = res["next_measurement"]["best"]
+    assert best["observable"] == "surface_velocity_m_s" and best["z"] > 3, res["next_measurement"]
+    depth = next(r for r in res["next_measurement"]["ranked"] if r["observable"] == "flowing_layer_depth_dp")
+    assert depth["measured"] and depth["z"] < best["z"]
 
 
 def test_a_measurement_no_point_can_meet_stops_and_says_which(tmp_path):

@@ -40,6 +40,7 @@ help:
 	@echo "make bench-rolling                         the object-rolling engine's cost per step alone (object_rolling.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/speed/results/scaling.json)"
 	@echo "make bench-calibration [SEEDS=1,2,3]       oracle calls to a confirmed set: the loop vs GrainLearning (bench venv)"
+	@echo "make bench-calibration-joint [SEEDS=1,..,10] the same to one set meeting angle and depth at once (results_joint.json)"
 	@echo "make architecture                          the pipeline figure of docs/architecture.md from the code (+ docs/architecture.png)"
 
 # $(call install_missing,PACKAGES): apt-get install those not installed yet
@@ -171,6 +172,12 @@ bench-scaling: setup
 .PHONY: bench-calibration
 bench-calibration: setup
 	bench/calibration/run_bench.sh
+
+# oracle calls to one set meeting two measurements (angle and flowing-layer depth), the joint loop against
+# GrainLearning with the same observables (issue 35): bench/calibration/results_joint.json
+.PHONY: bench-calibration-joint
+bench-calibration-joint: setup
+	bench/calibration/run_bench_joint.sh
 
 # the calibration step's own cost per round (read, refit, propose, report) against a run's wall time, on the
 # committed paper_eq7 calibration: bench/calibration/overhead.json

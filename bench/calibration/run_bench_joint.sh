@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# make bench-calibration-joint (issue 35, item 8): oracle calls to one set meeting two measurements at once (the
+# dynamic angle and the flowing-layer depth), the package's joint loop against GrainLearning with the same
+# observables, on the oracles drum_depth and drum_flat_depth (tests/synthetic/calibration_oracles.py). Each twin
+# study is a copy of studies/acerola_ccd/study.toml aimed at a known truth's two values (joint_bench.py study).
+# The loop runs with Debian's /usr/bin/python3 (as it always does) and is replayed there; GrainLearning runs in the
+# bench venv OUTSIDE the repository (default /work/venv-gl, made as run_bench.sh makes it). Everything at nice 5.
+# SEEDS: seeds of the primary truth (drum_depth and drum_flat_depth); OTHER_SEEDS: seeds of the other truths
+# (OTHER_TRUTHS; empty: none). LOOP_REV=<git rev>: the loop, oracles and study from `git archive <rev>`.
+# SKIP_LOOP=1: keep WORK's loop runs and redo only the replay and GrainLearning.
+# Usage: bench/calibration/run_bench_joint.sh   [env: VENV=/work/venv-gl SEEDS=1,...,10 OTHER_SEEDS=1,2,3
+#        OTHER_TRUTHS=t045_010,t075_006,t090_008 BUDGET=40 BATCH=2 CAP=400 LOOP_REV= WORK=/tmp/calibration_bench_joint
+#        OUT=bench/calibration/results_joint.json VARIANTS=documented,samples_10,samples_6_dlogd]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+root=$(pwd)
+venv=${VENV:-/work/venv-gl}
+seeds=${SEEDS:-1,2,3,4,5,6,7,8,9,10}
+other_seeds=${OTHER_SEEDS:-1,2,3}
+other_truths=${OTHER_TRUTHS-t045_010,t075_006,t090_008}
+primary=t060_008
+budget=${BUDGET:-40}
+batch=${BATCH:-2}
+cap=${CAP:-400}
+variants=${VARIANTS:-documented,samples_10,samples_6_dlogd}
+out=${OUT:-bench/calibration/results_joint.json}
+work=$(realpath -m "${WORK:-/tmp/calibration_bench_joint}")
+case "$(realpath -m "$venv")/" in "$root"/*) echo "bench-calibration-joint: VENV=$venv is inside the repository; put it outside" >&2; exit 2;; esac
+if ! "$venv/bin/python" -c 'import grainlearning' 2>/dev/null; then
+  echo "bench-calibration-joint: making the bench venv $venv (python3 -m venv --system-site-packages; pip install grainlearning)"
+  /usr/bin/python3 -m venv --system-site-packages "$venv"
+  nice -n 5 "$venv/bin/pip" install -q grainlearning
+fi
+skip=${SKIP_LOOP:-}
+[ -n "$skip" ] || rm -rf "$work/ours" "$work/studies" "$work/src"
+mkdir -p "$work/ours"
+src=$root
+export CALIBRATION_BENCH_SRC=
+if [ -n "${LOOP_REV:-}" ]; then
+  rev=$(git rev-parse --short "$LOOP_REV")
+  rm -rf "$work/src"
+  mkdir -p "$work/src"
+  git archive "$rev" analysis tests/synthetic studies/acerola_ccd/study.toml studies/acerola_ccd/table2.csv \
+    studies/acerola_ccd/clump_template.json | tar -x -C "$work/src"
+  src="$work/src"
+  export CALIBRATION_BENCH_SRC="$src" CALIBRATION_BENCH_SRC_DESC="git archive of commit $rev"
+  echo "bench-calibration-joint: the loop from commit $rev ($src)"
+fi
+bench=$root/bench/calibration/joint_bench.py
+pypath="$src:/usr/lib/x86_64-linux-gnu/yade-double/py"
+runs=()
+for s in ${seeds//,/ }; do runs+=("drum_depth:$primary:$s"); done
+for t in ${other_truths//,/ }; do for s in ${other_seeds//,/ }; do runs+=("drum_depth:$t:$s"); done; done
+for s in ${seeds//,/ }; do runs+=("drum_flat_depth:$primary:$s"); done
+for r in "${runs[@]}"; do
+  [ -z "$skip" ] || break
+  IFS=: read -r o t s <<< "$r"
+  st="$work/studies/$o/$t"
+  [ -f "$st/study.toml" ] || PYTHONPATH="$pypath" /usr/bin/python3 "$bench" study --oracle "$o" --truth "$t" --out "$st"
+  dir="$work/ours/$o/$t/seed$s"
+  mkdir -p "$dir"
+  log="$dir/calibrate.log"
+  # exit 1 is a calibration that stopped unconfirmed (a result); anything else is a crash
+  rc=0
+  (cd "$src" && PYTHONPATH="$pypath" nice -n 5 /usr/bin/python3 -m analysis calibrate --study "$st" \
+    --oracle "tests.synthetic.calibration_oracles:$o" --out "$dir" --budget "$budget" --batch "$batch" \
+    --seed "$s") > "$log" 2>&1 || rc=$?
+  echo "$rc" > "$dir/exit_code"
+  if [ "$rc" -gt 1 ] || [ ! -f "$dir/calibration.json" ]; then
+    echo "bench-calibration-joint: the loop crashed on $o $t seed $s (exit $rc): $log" >&2; tail -5 "$log" >&2; exit 1
+  fi
+  echo "package loop, $o $t seed $s: $(tail -1 "$log")"
+done
+list=$(IFS=,; echo "${runs[*]}")
+PYTHONPATH="$pypath" nice -n 5 /usr/bin/python3 "$bench" ours --work "$work" --runs "$list" --out "$work/ours_summary.json"
+env -u PYTHONPATH nice -n 5 "$venv/bin/python" -W ignore "$bench" gl --work "$work" --ours-summary "$work/ours_summary.json" \
+  --out "$out" --variants "$variants" --cap "$cap" --ours-budget "$budget" --ours-batch "$batch" \
+  --seeds-note "primary truth $primary: seeds $seeds (drum_depth, drum_flat_depth); other truths ${other_truths:-none}: seeds $other_seeds"

@@ -7,8 +7,9 @@
 # bench venv OUTSIDE the repository (default /work/venv-gl, made as run_bench.sh makes it). Everything at nice 5.
 # SEEDS: seeds of the primary truth (drum_depth and drum_flat_depth); OTHER_SEEDS: seeds of the other truths
 # (OTHER_TRUTHS; empty: none). LOOP_REV=<git rev>: the loop, oracles and study from `git archive <rev>`.
-# SKIP_LOOP=1: keep WORK's loop runs and redo only the replay and GrainLearning.
-# Usage: bench/calibration/run_bench_joint.sh   [env: VENV=/work/venv-gl SEEDS=1,...,10 OTHER_SEEDS=1,2,3
+# KEEP=1: keep WORK's finished loop runs (those with an exit_code) and run only the others, then the replay and
+# GrainLearning (the loop is seeded: a kept run is the run this would make).
+# Usage: bench/calibration/run_bench_joint.sh   [env: VENV=/work/venv-gl SEEDS=1,...,10 OTHER_SEEDS=1
 #        OTHER_TRUTHS=t045_010,t075_006,t090_008 BUDGET=40 BATCH=2 CAP=400 LOOP_REV= WORK=/tmp/calibration_bench_joint
 #        OUT=bench/calibration/results_joint.json VARIANTS=documented,samples_10,samples_6_dlogd]
 set -euo pipefail
@@ -16,7 +17,7 @@ cd "$(dirname "$0")/../.."
 root=$(pwd)
 venv=${VENV:-/work/venv-gl}
 seeds=${SEEDS:-1,2,3,4,5,6,7,8,9,10}
-other_seeds=${OTHER_SEEDS:-1,2,3}
+other_seeds=${OTHER_SEEDS:-1}
 other_truths=${OTHER_TRUTHS-t045_010,t075_006,t090_008}
 primary=t060_008
 budget=${BUDGET:-40}
@@ -31,8 +32,8 @@ if ! "$venv/bin/python" -c 'import grainlearning' 2>/dev/null; then
   /usr/bin/python3 -m venv --system-site-packages "$venv"
   nice -n 5 "$venv/bin/pip" install -q grainlearning
 fi
-skip=${SKIP_LOOP:-}
-[ -n "$skip" ] || rm -rf "$work/ours" "$work/studies" "$work/src"
+keep=${KEEP:-}
+[ -n "$keep" ] || rm -rf "$work/ours" "$work/studies"
 mkdir -p "$work/ours"
 src=$root
 export CALIBRATION_BENCH_SRC=
@@ -50,14 +51,17 @@ bench=$root/bench/calibration/joint_bench.py
 pypath="$src:/usr/lib/x86_64-linux-gnu/yade-double/py"
 runs=()
 for s in ${seeds//,/ }; do runs+=("drum_depth:$primary:$s"); done
-for t in ${other_truths//,/ }; do for s in ${other_seeds//,/ }; do runs+=("drum_depth:$t:$s"); done; done
 for s in ${seeds//,/ }; do runs+=("drum_flat_depth:$primary:$s"); done
+for t in ${other_truths//,/ }; do for s in ${other_seeds//,/ }; do runs+=("drum_depth:$t:$s"); done; done
 for r in "${runs[@]}"; do
-  [ -z "$skip" ] || break
   IFS=: read -r o t s <<< "$r"
   st="$work/studies/$o/$t"
   [ -f "$st/study.toml" ] || PYTHONPATH="$pypath" /usr/bin/python3 "$bench" study --oracle "$o" --truth "$t" --out "$st"
   dir="$work/ours/$o/$t/seed$s"
+  if [ -n "$keep" ] && [ -f "$dir/exit_code" ] && [ -f "$dir/calibration.json" ]; then
+    echo "package loop, $o $t seed $s (kept): $(tail -1 "$dir/calibrate.log")"; continue
+  fi
+  rm -rf "$dir"
   mkdir -p "$dir"
   log="$dir/calibrate.log"
   # exit 1 is a calibration that stopped unconfirmed (a result); anything else is a crash

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import hashlib
 import io
 import json
 import math
@@ -381,6 +382,7 @@ def gl_command(a) -> int:
     variants = a.variants.split(",")
     work = Path(a.work)
     mach, vers = glb.machine(), glb.versions()
+    sha = {**vers["loop_files_sha256_16"], **sha256_16(["analysis/stats/joint.py", "analysis/study/measurements.py"])}
     t0 = time.time()
     gl: dict = {v: {} for v in variants}
     for label, by_seed in ours.get("drum_depth", {}).items():
@@ -427,8 +429,7 @@ def gl_command(a) -> int:
                 "joint loop against GrainLearning with the same observables, issue 35 item 8",
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "wall_s_grainlearning": round(time.time() - t0, 1), "machine": mach,
-        "versions": {**vers, "loop_files_sha256_16": {**vers["loop_files_sha256_16"], **glb_sha(["analysis/stats/joint.py",
-                                                                                                  "analysis/study/measurements.py"])}},
+        "versions": {**vers, "loop_files_sha256_16": sha},
         "oracles": {"drum_depth": f"{ORACLE_MODULE}:drum_depth", "drum_flat_depth": f"{ORACLE_MODULE}:drum_flat_depth"},
         "truths": {lab: {"static_friction": TRUTHS[lab][0], "rolling_friction": TRUTHS[lab][1],
                          "coded": dict(zip(FREE, coded_truth(study, lab))),
@@ -471,8 +472,8 @@ def gl_command(a) -> int:
     return 0
 
 
-def glb_sha(files: list[str]) -> dict:
-    import hashlib
+def sha256_16(files: list[str]) -> dict:
+    """The joint loop's own files' sha256 (16 hex digits), beside the angle-only bench's list."""
     return {f: hashlib.sha256((SRC / f).read_bytes()).hexdigest()[:16] for f in files}
 
 

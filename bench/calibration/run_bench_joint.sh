@@ -50,8 +50,8 @@ fi
 bench=$root/bench/calibration/joint_bench.py
 pypath="$src:/usr/lib/x86_64-linux-gnu/yade-double/py"
 runs=()
-for s in ${seeds//,/ }; do runs+=("drum_depth:$primary:$s"); done
-for s in ${seeds//,/ }; do runs+=("drum_flat_depth:$primary:$s"); done
+# seed by seed, both oracles (an interrupted run kept with KEEP=1 then covers the first seeds of both)
+for s in ${seeds//,/ }; do runs+=("drum_depth:$primary:$s" "drum_flat_depth:$primary:$s"); done
 for t in ${other_truths//,/ }; do for s in ${other_seeds//,/ }; do runs+=("drum_depth:$t:$s"); done; done
 for r in "${runs[@]}"; do
   IFS=: read -r o t s <<< "$r"

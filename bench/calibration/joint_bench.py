@@ -48,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from analysis.runs.calibrate import load_oracle, oracle_evaluation, physical, standard_of  # noqa: E402
 from analysis.stats.design import design_from_study  # noqa: E402
-from analysis.stats.joint import JointEvaluation, fit_joint, joint_verdict, measurement_stats  # noqa: E402
+from analysis.stats.joint import JointEvaluation, joint_verdict, measurement_stats  # noqa: E402
 from analysis.stats.sequential import same_point  # noqa: E402
 from analysis.study.definition import load_study  # noqa: E402
 from analysis.study.measurements import measurements_of  # noqa: E402
@@ -131,10 +131,12 @@ def _evaluation(o: dict) -> JointEvaluation:
 # ---- the package's loop: replay its calibration.json (Debian python3) --------------------------------------------
 def ours_summary(study_dir: Path, oracle_name: str, label: str, seed: int, path: Path) -> dict:
     """Calls to the loop's first confirmed set, replayed from the rounds of calibration.json. After round r the
-    evaluations are the design's 28 (recomputed: the same oracle and seeds) plus the outcomes of rounds 1..r; the
-    loop judges a slot with the joint surrogate it fitted when it proposed round r (on the evaluations before
-    round r: the scatter that stands in for a run's missing SE), refitted here the same way; r is the first round
-    after which a slot's point meets every measurement's standard."""
+    evaluations are the design's 28 (recomputed: the same oracle and seeds) plus the outcomes of rounds 1..r; r is
+    the first round after which a slot's point meets every measurement's standard. A run's missing SE (drum_depth's
+    depth) counts the scatter of the loop's final joint surrogate (calibration.json ``surrogates``; the loop judged
+    round r with its fit before round r, which refitting here would cost a GP fit a round). With one slot (the
+    loop identifies one set) the loop stops at its first confirmed set, so the count is its ``oracle_calls``
+    exactly, whatever the scatter; with the family's slots it is the replay's."""
     res = json.loads(path.read_text())
     study = load_study(str(study_dir))
     std, ms = standard_of(study), ordered_measurements(study)
@@ -142,9 +144,9 @@ def ours_summary(study_dir: Path, oracle_name: str, label: str, seed: int, path:
     evals = [oracle_evaluation(study, oracle, "d", [float(r[k]) for k in study.factor_keys], seed * 100003 + j + 1,
                                j + 1, joint=True) for j, (_, r) in enumerate(design_from_study(study).iterrows())]
     n0 = len(evals)
+    scatter = {lab: float(v["scatter_sd"]) for lab, v in res["surrogates"].items()}
     calls, first, per_round = n0, None, []
     for rnd in res["rounds"]:
-        joint = fit_joint(evals, ms, study.factor_keys, std.turning_ratio, seed)
         evals = evals + [_evaluation(o) for o in rnd["outcome"]]
         calls += len(rnd["proposals"])
         verdicts = []
@@ -152,17 +154,16 @@ def ours_summary(study_dir: Path, oracle_name: str, label: str, seed: int, path:
             if s["point"] is None:
                 continue
             reps = [e for e in evals if same_point(e.x, s["point"])]
-            st = {m.label: measurement_stats(reps, m, joint.scatter[m.label]) for m in ms}
+            st = {m.label: measurement_stats(reps, m, scatter[m.label]) for m in ms}
             verdicts.append(joint_verdict(st, ms, std))
         n_conf = verdicts.count("confirmed")
         per_round.append({"round": rnd["round"], "mode": rnd.get("mode"), "calls": calls, "confirmed": n_conf,
                           "slots": len(rnd["slots"])})
         if first is None and n_conf:
-            first = {"round": rnd["round"], "calls": calls,
-                     "scatter": {lab: round(float(v), 6) for lab, v in joint.scatter.items()}}
+            first = {"round": rnd["round"], "calls": calls}
     assert calls == res["oracle_calls"], (path, calls, res["oracle_calls"])
-    if res["stopped"] == "confirmed":
-        assert per_round[-1]["confirmed"] == len(res["confirmed"]), (path, per_round[-1], len(res["confirmed"]))
+    if res["stopped"] == "confirmed" and len(res["rounds"][-1]["slots"]) == 1:
+        assert first and first["calls"] == res["oracle_calls"], (path, first, res["oracle_calls"])
     conf = []
     for c in res["confirmed"]:
         p = c["params"]
@@ -178,7 +179,7 @@ def ours_summary(study_dir: Path, oracle_name: str, label: str, seed: int, path:
             "mode": res["mode"], "oracle_calls": res["oracle_calls"], "design_calls": n0,
             "calls_to_first": first["calls"] if first else None, "first_round": first["round"] if first else None,
             "new_calls_to_first": first["calls"] - n0 if first else None,
-            "scatter_at_first": first["scatter"] if first else None, "n_confirmed": len(conf), "confirmed": conf,
+            "scatter": scatter, "n_confirmed": len(conf), "confirmed": conf,
             "region": {"extent_coded": reg.get("extent_coded"), "range": reg.get("range"), "pieces": reg.get("pieces"),
                        "truth_inside": in_region},
             "per_round": per_round, "propose_s_total": round(sum(r.get("propose_s", 0.0) for r in res["rounds"]), 2)}
@@ -387,7 +388,7 @@ def gl_command(a) -> int:
     gl: dict = {v: {} for v in variants}
     for label, by_seed in ours.get("drum_depth", {}).items():
         for seed, o in by_seed.items():
-            scatter = o["scatter_at_first"] or {}
+            scatter = o["scatter"]
             for v in variants:
                 args = (str(work / "studies" / "drum_depth" / label), "drum_depth", label, int(seed),
                         glb.settings_of(v), a.cap, scatter)
@@ -444,7 +445,7 @@ def gl_command(a) -> int:
                      "judge": "analysis.stats.joint.measurement_stats / joint_verdict",
                      "missing_run_se": "drum_depth's depth has no SE of its own: the loop counts its surrogate's "
                                        "fill-to-fill scatter; GrainLearning's replicates are judged with the same "
-                                       "value, the loop's scatter when it confirmed its first set on that seed"},
+                                       "value, the loop's (its final joint surrogate's) on that seed"},
         "identified_within_coded": IDENTIFIED_WITHIN, "seeds": a.seeds_note,
         "package_loop": {"command": "/usr/bin/python3 -m analysis calibrate --study <twin study> --oracle "
                                     f"{ORACLE_MODULE}:<oracle> --out <dir> --budget {a.ours_budget} "

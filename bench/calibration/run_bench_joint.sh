@@ -5,7 +5,7 @@
 # study is a copy of studies/acerola_ccd/study.toml aimed at a known truth's two values (joint_bench.py study).
 # The loop runs with Debian's /usr/bin/python3 (as it always does) and is replayed there; GrainLearning runs in the
 # bench venv OUTSIDE the repository (default /work/venv-gl, made as run_bench.sh makes it). Everything at nice 5.
-# SEEDS: seeds of the primary truth (drum_depth and drum_flat_depth); OTHER_SEEDS: seeds of the other truths
+# SEEDS: seeds of the primary truth on drum_depth; FLAT_SEEDS (default SEEDS): on drum_flat_depth; OTHER_SEEDS: seeds of the other truths
 # (OTHER_TRUTHS; empty: none). LOOP_REV=<git rev>: the loop, oracles and study from `git archive <rev>`.
 # KEEP=1: keep WORK's finished loop runs (those with an exit_code) and run only the others, then the replay and
 # GrainLearning (the loop is seeded: a kept run is the run this would make).
@@ -17,6 +17,7 @@ cd "$(dirname "$0")/../.."
 root=$(pwd)
 venv=${VENV:-/work/venv-gl}
 seeds=${SEEDS:-1,2,3,4,5,6,7,8,9,10}
+flat_seeds=${FLAT_SEEDS:-$seeds}
 other_seeds=${OTHER_SEEDS:-1}
 other_truths=${OTHER_TRUTHS-t045_010,t075_006,t090_008}
 primary=t060_008
@@ -51,7 +52,10 @@ bench=$root/bench/calibration/joint_bench.py
 pypath="$src:/usr/lib/x86_64-linux-gnu/yade-double/py"
 runs=()
 # seed by seed, both oracles (an interrupted run kept with KEEP=1 then covers the first seeds of both)
-for s in ${seeds//,/ }; do runs+=("drum_depth:$primary:$s" "drum_flat_depth:$primary:$s"); done
+for s in $(echo "${seeds//,/ } ${flat_seeds//,/ }" | tr ' ' '\n' | sort -nu); do
+  case ",$seeds," in *",$s,"*) runs+=("drum_depth:$primary:$s");; esac
+  case ",$flat_seeds," in *",$s,"*) runs+=("drum_flat_depth:$primary:$s");; esac
+done
 for t in ${other_truths//,/ }; do for s in ${other_seeds//,/ }; do runs+=("drum_depth:$t:$s"); done; done
 for r in "${runs[@]}"; do
   IFS=: read -r o t s <<< "$r"
@@ -79,4 +83,4 @@ list=$(IFS=,; echo "${runs[*]}")
 PYTHONPATH="$pypath" nice -n 5 /usr/bin/python3 "$bench" ours --work "$work" --runs "$list" --out "$work/ours_summary.json"
 env -u PYTHONPATH nice -n 5 "$venv/bin/python" -W ignore "$bench" gl --work "$work" --ours-summary "$work/ours_summary.json" \
   --out "$out" --variants "$variants" --cap "$cap" --ours-budget "$budget" --ours-batch "$batch" \
-  --seeds-note "primary truth $primary: seeds $seeds (drum_depth, drum_flat_depth); other truths ${other_truths:-none}: seeds $other_seeds"
+  --seeds-note "primary truth $primary: seeds $seeds (drum_depth), $flat_seeds (drum_flat_depth); other truths ${other_truths:-none}: seeds $other_seeds"

@@ -37,6 +37,7 @@ help:
 	@echo "make crosscheck [POINTS=27,28] [COHESION=off]  the drum in LIGGGHTS at design points (docs/crosscheck.md)"
 	@echo "make crosscheck-table                      the cross-check table and figure from the points that exist"
 	@echo "make bench                                 speed benchmark (writes bench/speed/results/drum_vs_liggghts.json)"
+	@echo "make contact-table                         oblique single-contact impacts, YADE vs the cap orderings (docs/contact_model.md 8)"
 	@echo "make bench-rolling                         the object-rolling engine's cost per step alone (object_rolling.json)"
 	@echo "make bench-scaling                         step cost vs particle count (bench/speed/results/scaling.json)"
 	@echo "make bench-calibration [SEEDS=1,2,3]       oracle calls to a confirmed set: the loop vs GrainLearning (bench venv)"
@@ -162,6 +163,12 @@ bench: setup
 .PHONY: bench-rolling
 bench-rolling: setup
 	ONLY=object bench/speed/run_bench.sh
+
+# oblique single-contact impacts, YADE and the Python orderings (docs/contact_model.md 8; ~15 s, one thread):
+# studies/acerola_ccd/measurements/oblique_impact.json and the write-up's tables on stdout
+.PHONY: contact-table
+contact-table: setup
+	OMP_NUM_THREADS=1 $(PYTHON) -m yade_scripts.oblique_impact && $(PYTHON) -m yade_scripts.oblique_impact --markdown
 
 # step cost against particle count (150-1250 clumps, 1 and 2 threads): bench/speed/results/scaling.{json,png}
 bench-scaling: setup

@@ -146,7 +146,7 @@ def impact(body: Body, law: Law, vn: float, vt: float, dt: float, ordering: str 
                     ft = elastic - cs * u
                     e_sd += cs * u * u * dt
             n_slide += sliding
-            if fn > 0.0:
+            if fn > 0.0 and law.mu > 0.0:
                 max_ratio = max(max_ratio, abs(ft) / (law.mu * fn))
             if record:
                 hist["fn"].append(fn)

@@ -10,7 +10,7 @@ at the window's ends close the balance. Granular temperature proxy: the clumps' 
 motion relative to the drum's rigid rotation (40 clumps resolve no local mean flow), translational and rotational.
 
 ``python3 -m yade_scripts.dense_flow_energy [--out FILE]``: studies/acerola_ccd/measurements/dense_flow_energy.json
-(about a minute on one core).
+(not timed on an idle machine; one level took over 20 min at load 12-18 on the 2 shared cores).
 """
 from __future__ import annotations
 

@@ -203,7 +203,8 @@ def build_table(study: Study, points=None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _fmt(v, se=None, flags="") -> str:
+def _angle_cell(v, se=None, flags="") -> str:
+    """'52.10 ± 0.31 (flags)'; the flags alone, or '-', without an angle."""
     if v is None or not math.isfinite(v):
         return flags or "-"
     txt = f"{v:.2f}" + (f" ± {se:.2f}" if se is not None and math.isfinite(se) else "")
@@ -279,7 +280,7 @@ def markdown(df: pd.DataFrame, study: Study) -> str:
             if key == "edem":
                 cells.append(f"{r['edem']:.2f}" + (" *" if r["edem_flags"] else ""))
             else:
-                cells.append(_fmt(r[key], r.get(f"{key}_se"), r.get(f"{key}_flags", "")))
+                cells.append(_angle_cell(r[key], r.get(f"{key}_se"), r.get(f"{key}_flags", "")))
         out.append("| " + " | ".join(cells) + " |")
     keys = [k for k, _ in cols]
     out += ["", "## Differences", "", "| against EDEM | points | mean (code - EDEM) | RMSE |", "|---|---:|---:|---:|"]

@@ -44,7 +44,8 @@ class Candidate:
         return int(len(v) - counts.max())
 
 
-def _fmt(x: float) -> str:
+def _level_tag(x: float) -> str:
+    """A coded level as a name part: +0.5 -> 'p0_5', -1.2 -> 'm1_2'."""
     return f"{x:+.3g}".replace("+", "p").replace("-", "m").replace(".", "_")
 
 
@@ -75,13 +76,13 @@ def threshold_candidates(df: pd.DataFrame, factors: list[str]) -> list[Candidate
         if len(lv) < 3:
             continue
         for c in lv[1:-1]:
-            out.append(Candidate("threshold", f"hinge_below_{f}_{_fmt(c)}", [f], np.maximum(0.0, c - x),
+            out.append(Candidate("threshold", f"hinge_below_{f}_{_level_tag(c)}", [f], np.maximum(0.0, c - x),
                                  level=float(c), detail=f"hinge max(0, {c:.4g} - {f}): slope change below {f} = {c:.4g}"))
-            out.append(Candidate("threshold", f"hinge_above_{f}_{_fmt(c)}", [f], np.maximum(0.0, x - c),
+            out.append(Candidate("threshold", f"hinge_above_{f}_{_level_tag(c)}", [f], np.maximum(0.0, x - c),
                                  level=float(c), detail=f"hinge max(0, {f} - {c:.4g}): slope change above {f} = {c:.4g}"))
         for a, b in zip(lv[:-1], lv[1:]):
             m = 0.5 * (a + b)
-            out.append(Candidate("threshold", f"step_below_{f}_{_fmt(m)}", [f], (x < m).astype(float),
+            out.append(Candidate("threshold", f"step_below_{f}_{_level_tag(m)}", [f], (x < m).astype(float),
                                  level=float(m), detail=f"step: a shift for {f} < {m:.4g} (regime change)"))
     return out
 

@@ -196,7 +196,8 @@ def _verdict(r: dict) -> str:
     return "yes (both 0)" if r["printed"] == 0.0 and r["refit"] == 0.0 else "yes"
 
 
-def _fmt(v) -> str:
+def _value_text(v) -> str:
+    """A table cell: a float to 3 decimals (scientific below 1e-3), '-' for None, else str."""
     if v is None:
         return "-"
     if isinstance(v, float):
@@ -208,7 +209,7 @@ def comparison_table(c: Comparison) -> str:
     """Plain-text table: term, printed, refit, p (refit), reproduced."""
     lines = [f"{'term':<10} {'printed Eq.13':>14} {'refit':>9} {'p (refit)':>10} {'orthogonal':>10}  reproduced"]
     for r in c.rows:
-        lines.append(f"{r['term']:<10} {r['printed']:>14.3f} {r['refit']:>9.3f} {_fmt(r['refit_p']):>10} "
+        lines.append(f"{r['term']:<10} {r['printed']:>14.3f} {r['refit']:>9.3f} {_value_text(r['refit_p']):>10} "
                      f"{'yes' if r['orthogonal'] else 'no':>10}  {_verdict(r)}")
     return "\n".join(lines)
 
@@ -216,7 +217,7 @@ def comparison_table(c: Comparison) -> str:
 def r2_text(c: Comparison) -> str:
     lines = [f"{'R2':>6}  {'n':>3}  what / on which runs"]
     for r in c.r2_rows:
-        lines.append(f"{r['r2']:>6.3f}  {_fmt(r['n']):>3}  {r['what']} / {r['runs']}")
+        lines.append(f"{r['r2']:>6.3f}  {_value_text(r['n']):>3}  {r['what']} / {r['runs']}")
     return "\n".join(lines)
 
 
@@ -242,13 +243,13 @@ def markdown(c: Comparison, figures: Sequence[str] = (), calibration_md: str = "
           "|---|---:|---:|---:|:---:|:---:|"]
     for r in c.rows:
         v = _verdict(r)
-        md.append(f"| `{r['term']}` | {r['printed']:.3f} | {r['refit']:.3f} | {_fmt(r['refit_p'])} | "
+        md.append(f"| `{r['term']}` | {r['printed']:.3f} | {r['refit']:.3f} | {_value_text(r['refit_p'])} | "
                   f"{'yes' if r['orthogonal'] else 'no'} | {v if v != 'NO' else '**no**'} |")
     md += ["", "## R2, and on which runs", "", "| R2 | n | model | runs |", "|---:|---:|---|---|"]
     for r in c.r2_rows:
-        md.append(f"| {r['r2']:.3f} | {_fmt(r['n'])} | {r['what']} | {r['runs']} |")
+        md.append(f"| {r['r2']:.3f} | {_value_text(r['n'])} | {r['what']} | {r['runs']} |")
     md += ["", f"Refit: RMSE {f.rmse:.2f} deg, leave-one-out RMSE {f.loo_rmse:.2f} deg, max |residual| "
-           f"{f.max_abs:.2f} deg, lack-of-fit p = {_fmt(f.lack_of_fit_p)} ({pe}).",
+           f"{f.max_abs:.2f} deg, lack-of-fit p = {_value_text(f.lack_of_fit_p)} ({pe}).",
            "", "## Reading", "",
            "- Reproduced (non-zero printed terms): " + ", ".join(f"`{t}`" for t in c.reproduced()) + ".",
            "- Not reproduced: " + ", ".join(f"`{t}`" for t in c.not_reproduced()) + ".",

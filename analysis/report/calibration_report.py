@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import statistics
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import matplotlib
 
@@ -17,12 +17,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.report.markdown import md_table  # noqa: E402
+from analysis.report.markdown import fmt_num as _f, md_table  # noqa: E402
 from analysis.study import run_files  # noqa: E402
 
-
-def _f(v: Any, fmt: str = ".2f") -> str:
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
 def markdown(rec: dict, names: dict[str, str], units: dict[str, str] | None = None) -> list[str]:

@@ -19,7 +19,7 @@ import pandas as pd
 
 from analysis.report import calibration_report, figures
 from analysis.report.figures import diagnosis_residuals_figure
-from analysis.report.markdown import _f, _p, matrix_text, md_table, run_ranges
+from analysis.report.markdown import fmt_num, fmt_p, matrix_text, md_table
 from analysis.report.run_inspection import inspect_run
 from analysis.report.runs_figures import _plt, _save, cross_section_sheet, parity_edem, timeseries_sheet
 from analysis.results import inspection
@@ -27,6 +27,7 @@ from analysis.results import runs_table as results
 from analysis.results.preset_analysis import (ESTIMATORS, PresetAnalysis, analyse_preset, inspection_runs,
                                               write_analysis)
 from analysis.results.surface_fit import ALPHA
+from analysis.stats.intervals import run_ranges
 from analysis.stats.paper import runs_text
 from analysis.study import run_files
 from analysis.study.definition import Study, load_study
@@ -106,11 +107,11 @@ def section_table2(a: dict, study: Study) -> list[str]:
         return []
     rows = []
     for r in a["runs"]:
-        yade = f"{r['phi']:.2f} ± {_f(r['phi_sd'])}" if np.isfinite(r["phi"]) else "-"
+        yade = f"{r['phi']:.2f} ± {fmt_num(r['phi_sd'])}" if np.isfinite(r["phi"]) else "-"
         edem = f"{r['edem_phi']:.2f} ± {r['edem_phi_sd']:.2f}" if np.isfinite(r["edem_phi"]) else "-"
         xs = " ".join(f"{r[k]:+.3f}" for k in study.factor_keys)
-        rows.append([f"{r['run']}{'*' if r['paper_star'] == 1 else ''}", xs, r["status"], yade, _f(r["sigma_pct"]),
-                     edem, _f(r["edem_sigma_pct"]), _f(r["diff"], "+.2f")])
+        rows.append([f"{r['run']}{'*' if r['paper_star'] == 1 else ''}", xs, r["status"], yade, fmt_num(r["sigma_pct"]),
+                     edem, fmt_num(r["edem_sigma_pct"]), fmt_num(r["diff"], "+.2f")])
     implied = p["implied_angle_deg"]
     sigma = (f"The paper's printed sigma column corresponds to an experimental angle of {implied:g} deg, not the "
              f"stated {a['target_deg']:g} (see `analysis/stats/error_metrics.py`); the YADE sigma uses "
@@ -124,7 +125,7 @@ def section_table2(a: dict, study: Study) -> list[str]:
     if d:
         lines += ["", f"Over the {d['n']} runs with an angle: mean diff {d['mean']:+.2f} deg, RMS diff "
                   f"{d['rms']:.2f} deg, largest |diff| {d['max_abs']:.2f} deg "
-                  f"(run {d['max_run']}), Pearson r(YADE, EDEM) = {_f(d['pearson_r'], '.3f')}; "
+                  f"(run {d['max_run']}), Pearson r(YADE, EDEM) = {fmt_num(d['pearson_r'], '.3f')}; "
                   f"{d['n_within_sd']} runs within the EDEM run's own sd."]
     return lines + [""] + section_residual(a) + section_inconsistent(a)
 
@@ -134,7 +135,7 @@ def section_residual(a: dict) -> list[str]:
     reg = a["paper"]["residual"]
     if reg is None:
         return []
-    rows = [[k, f"{v['slope']:+.2f} ± {v['se']:.2f}", _p(v["p"]), _p(v["p_holm"]),
+    rows = [[k, f"{v['slope']:+.2f} ± {v['se']:.2f}", fmt_p(v["p"]), fmt_p(v["p_holm"]),
              ", ".join(v["aliased_with"]) or "-"] for k, v in reg["single"].items()]
     lines = ["### The residual YADE - EDEM against the factors", "",
              f"Mean residual {reg['mean']:+.2f} ± {reg['mean_se']:.2f} deg over {reg['n']} runs. Each factor alone "
@@ -173,9 +174,9 @@ def _coef_table(a: dict) -> list[str]:
     refit = {r["term"]: r for r in p["comparison_rows"]}
     rows = []
     for term, v in fit["entries"].items():
-        rows.append([f"`{term}`", f"{v:.3f}", _p(fit["pvalues"].get(term)), f"{printed.get(term, float('nan')):.3f}",
+        rows.append([f"`{term}`", f"{v:.3f}", fmt_p(fit["pvalues"].get(term)), f"{printed.get(term, float('nan')):.3f}",
                      f"{refit[term]['refit']:.3f}" if term in refit else "-",
-                     _p(refit[term]["refit_p"]) if term in refit else "-"])
+                     fmt_p(refit[term]["refit_p"]) if term in refit else "-"])
     return md_table(["term (matrix entry)", "YADE fit", "p", "Eq. 13 printed", "refit of Table 2", "p"], rows)
 
 
@@ -184,7 +185,7 @@ def _matrix(m: dict, name: str) -> str:
 
 
 def _fit_row(label: str, f: dict) -> list:
-    return [label, f["n"], f"{f['r2']:.3f}", f"{f['r2_adj']:.3f}", f"{f['r2_pred']:.3f}", _p(f["lack_of_fit_p"]),
+    return [label, f["n"], f"{f['r2']:.3f}", f"{f['r2_adj']:.3f}", f"{f['r2_pred']:.3f}", fmt_p(f["lack_of_fit_p"]),
             f"{f['rmse']:.2f}"]
 
 
@@ -318,7 +319,7 @@ def _confirm_rows(rows: list[dict]) -> list[list[str]]:
             inside = "yes" if r["in_pi"] else "no"
         else:
             pred, inside = "no surface", "-"
-        out.append([r["description"], r["status"], f"{r['phi']:.2f} ± {_f(r['phi_sd'])}",
+        out.append([r["description"], r["status"], f"{r['phi']:.2f} ± {fmt_num(r['phi_sd'])}",
                     f"{r['delta']:+.2f}", pred, inside, r["reason"] or "-"])
     return out
 
@@ -378,7 +379,7 @@ def _diag_row(r: dict) -> list:
     what = e["kind"] + (f" {', '.join(e['factors'])}" if e.get("factors") else "") \
         + (f" (run {', '.join(map(str, e['runs']))})" if e.get("runs") else "") \
         + (f" at {e['level']:+.3g}" if e.get("level") is not None else "")
-    return [r["label"], r["n_runs"], what, _p(e.get("p_value")), f"{b['rmse']:.2f} -> {a['rmse']:.2f}",
+    return [r["label"], r["n_runs"], what, fmt_p(e.get("p_value")), f"{b['rmse']:.2f} -> {a['rmse']:.2f}",
             f"{b['loo_rmse']:.2f} -> {a['loo_rmse']:.2f}", f"{b['max_abs']:.2f} -> {a['max_abs']:.2f}"]
 
 
@@ -405,7 +406,7 @@ def section_diagnosis(a: dict) -> list[str]:
     e = mine["effect"]
     lines += ["", f"YADE: {e.get('detail', e['kind'])}.", "",
               "Candidates tested (best of each kind): " + "; ".join(
-                  f"{c['kind']} {c['best']} p = {_p(c['p_family'])}" for c in mine["candidates"])
+                  f"{c['kind']} {c['best']} p = {fmt_p(c['p_family'])}" for c in mine["candidates"])
               + ". Full record: [diagnosis.json](diagnosis.json).", ""]
     if dg["all_runs"] is not None:
         e = dg["all_runs"]["effect"]
@@ -491,13 +492,13 @@ def _estimator_lines(t: dict | None, paper: bool = True) -> list[str]:
     spread = (f"({t['n_runs']} runs; spread between the estimators {t['spread_min']:.2f}-{t['spread_max']:.2f} "
               f"deg, median {t['spread_median']:.2f}):")
     if not paper:
-        rows = [[r["estimator"], _f(r["offset_from_reference_deg"], "+.2f"), _f(r["rank_correlation"], ".3f")]
+        rows = [[r["estimator"], fmt_num(r["offset_from_reference_deg"], "+.2f"), fmt_num(r["rank_correlation"], ".3f")]
                 for r in t["rows"]]
         return ["Each estimator's mean offset from the reported free_surface reading and Spearman's rank "
                 f"correlation with it over every run read {spread}", ""] + \
             md_table(["estimator", "offset from free_surface [deg]", "rank correlation"], rows, "lrr") + [""]
-    rows = [[r["estimator"], str(r["n_consistent"]), _f(r["bias_deg"], "+.2f"), _f(r["rmse_deg"]),
-             _f(r["offset_from_reference_deg"], "+.2f"), _f(r["rank_correlation"], ".3f")] for r in t["rows"]]
+    rows = [[r["estimator"], str(r["n_consistent"]), fmt_num(r["bias_deg"], "+.2f"), fmt_num(r["rmse_deg"]),
+             fmt_num(r["offset_from_reference_deg"], "+.2f"), fmt_num(r["rank_correlation"], ".3f")] for r in t["rows"]]
     return ["Each estimator against EDEM on the runs consistent in both codes, its mean offset from the reported "
             f"free_surface reading and Spearman's rank correlation with it over every run read {spread}", ""] + \
         md_table(["estimator", "runs vs EDEM", "bias [deg]", "RMSE [deg]", "offset from free_surface [deg]",

@@ -5,11 +5,10 @@ from typing import Sequence
 
 import numpy as np
 
-from analysis.stats.intervals import contiguous_ranges
 
 
-def _f(v, fmt: str = ".2f", none: str = "-") -> str:
-    """Format a number, '-' for None/NaN."""
+def fmt_num(v, fmt: str = ".2f", none: str = "-") -> str:
+    """A number formatted by ``fmt``; ``none`` ('-') for None, NaN and inf, str(v) for what is not a number."""
     try:
         if v is None or not np.isfinite(float(v)):
             return none
@@ -18,15 +17,11 @@ def _f(v, fmt: str = ".2f", none: str = "-") -> str:
     return format(float(v), fmt)
 
 
-def _p(v) -> str:
+def fmt_p(v) -> str:
+    """A p-value: 3 decimals, scientific below 1e-3, '-' for None/NaN."""
     if v is None or not np.isfinite(v):
         return "-"
     return f"{v:.3f}" if v >= 1e-3 else f"{v:.1e}"
-
-
-def run_ranges(runs: Sequence[int]) -> str:
-    """[2, 3, 4, 7] -> '2-4, 7'."""
-    return ", ".join(contiguous_ranges(runs)) or "none"
 
 
 def md_table(headers: Sequence[str], rows: Sequence[Sequence], align: str | None = None) -> list[str]:

@@ -1,7 +1,6 @@
 """The loop screen's page and figure: pure rendering of analysis.results.screen's record (screen.json)."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -10,13 +9,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from analysis.report.markdown import md_table  # noqa: E402
+from analysis.report.markdown import fmt_num, md_table  # noqa: E402
 from analysis.results.residual_loop import regime_markdown  # noqa: E402
 from analysis.study import run_files  # noqa: E402
 
 
 def _f(v: Any, fmt: str = "+.2f") -> str:
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+    """fmt_num, signed by default: most of the page's numbers are changes."""
+    return fmt_num(v, fmt)
 
 
 def markdown(rec: dict, command: str) -> str:

@@ -1,9 +1,7 @@
 """make speeds' page and figure: pure rendering of analysis.results.speeds' record (speeds.json)."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 
@@ -11,12 +9,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.report.markdown import md_table  # noqa: E402
+from analysis.report.markdown import fmt_num as _f, md_table  # noqa: E402
 from analysis.study import run_files  # noqa: E402
 
-
-def _f(v: Any, fmt: str = ".2f") -> str:
-    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
 def _cell(p: dict) -> str:

@@ -24,13 +24,14 @@ import pandas as pd
 from analysis.errors import InputError
 from analysis.results import inspection
 from analysis.results.residual_loop import regress_residual
-from analysis.results.runs_table import PresetRuns, fit_exclusions, missing_runs, replicate_means
+from analysis.results.runs_table import (PresetRuns, fit_exclusions, float_or_nan, missing_runs,
+                                         replicate_means)
 from analysis.results.surface_fit import ALPHA, SurfaceResult, factor_ranking, fit_surface
 from analysis.stats import paper
 from analysis.stats.calibration import calibrate, prediction_interval
 from analysis.stats.diagnosis import min_runs, run_diagnosis
 from analysis.stats.estimator_comparison import estimator_table, spread_per_run
-from analysis.stats.intervals import contiguous_ranges
+from analysis.stats.intervals import run_ranges
 from analysis.stats.response_surface import Fit, matrix_form, most_significant_factors, read_runs_csv
 from analysis.study import run_files
 from analysis.study.definition import Study
@@ -56,22 +57,11 @@ class PresetAnalysis:
 
 # ----------------------------------------------------------------------------- plain data
 def plain(v: Any) -> Any:
-    """``v`` with numpy scalars and arrays, tuples and pandas frames turned into Python numbers, lists and dicts."""
-    if isinstance(v, dict):
-        return {str(k): plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [plain(x) for x in v]
+    """``v`` as the record holds it: run_files.json_safe's Python numbers, lists and dicts, with NaN kept (the
+    sections test for it), a frame as its list of row dicts."""
     if isinstance(v, pd.DataFrame):
-        return [plain(r) for r in v.to_dict("records")]
-    if isinstance(v, np.ndarray):
-        return [plain(x) for x in v.tolist()]
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    return v
+        v = v.to_dict("records")
+    return run_files.json_safe(v, finite=False)
 
 
 def fit_record(fit: Fit) -> dict[str, Any]:
@@ -87,18 +77,6 @@ def fit_record(fit: Fit) -> dict[str, Any]:
                   "ranking": [list(r) for r in factor_ranking(fit)],
                   "t_sorted": sorted(([k, v] for k, v in t.items() if k != "Intercept"), key=lambda kv: -abs(kv[1])),
                   "most_significant": most_significant_factors(fit, 2)})
-
-
-def run_ranges(runs: Sequence[int]) -> str:
-    """[2, 3, 4, 7] -> '2-4, 7' ('none' for no run)."""
-    return ", ".join(contiguous_ranges(runs)) or "none"
-
-
-def _num(v) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 # ----------------------------------------------------------------------------- the paper's side
@@ -255,7 +233,7 @@ def _confirm_rows(study: Study, conf: pd.DataFrame, fit: Fit | None, target: flo
     rows = []
     for _, r in conf.iterrows():
         row = {"description": str(r["description"]), "status": str(r["status"]), "reason": r["reason"] or "",
-               "phi": _num(r["phi"]), "phi_sd": _num(r["phi_sd"]), "delta": _num(r["phi"]) - target,
+               "phi": float_or_nan(r["phi"]), "phi_sd": float_or_nan(r["phi_sd"]), "delta": float_or_nan(r["phi"]) - target,
                "pred": None, "pi_low": None, "pi_high": None, "in_pi": None}
         if r["status"] != "missing" and np.isfinite(r["phi"]) and fit is not None:
             pi = prediction_interval(fit, pd.DataFrame([r[study.factor_keys]]).astype(float))

@@ -42,8 +42,8 @@ PROVENANCE = ("yade_version", "date", "host", "machine", "seed", "preset", "fold
 CONFIRM_PREFIXES = ("confirm", "transfer")     # analysis.runs.confirm.SOURCES
 
 
-def _num(v: Any) -> float:
-    """float(v), NaN for None or non-numbers."""
+def float_or_nan(v: Any) -> float:
+    """float(v), NaN for None or non-numbers (a summary's optional fields)."""
     try:
         f = float(v)
     except (TypeError, ValueError):
@@ -65,7 +65,7 @@ def _param_mismatch(summary: dict, design_row: pd.Series, study: Study) -> str |
     """Text naming the first parameter of ``summary`` that differs from the design, else None."""
     params = summary.get("params") or {}
     for f in study.factors:
-        got, want = _num(params.get(f.name)), float(design_row[f.name])
+        got, want = float_or_nan(params.get(f.name)), float(design_row[f.name])
         if not math.isclose(got, want, rel_tol=PARAM_RTOL, abs_tol=0.0):
             return f"summary {f.name} = {params.get(f.name)!r} but the design has {want!r}"
     return None
@@ -81,18 +81,18 @@ def summary_row(summary: dict, phi_exp: float) -> dict:
     flags = [str(f) for f in (summary.get("flags") or [])]
     if summary.get("failure"):
         flags = [f"failure: {summary['failure']}"] + flags
-    phi = _num(ang.get("mean_deg"))
+    phi = float_or_nan(ang.get("mean_deg"))
     return {
-        "phi": phi, "phi_sd": _num(ang.get("std_deg")), "phi_se": _num(ang.get("se_deg")),
-        "n_samples": _num(ang.get("n_samples")),
+        "phi": phi, "phi_sd": float_or_nan(ang.get("std_deg")), "phi_se": float_or_nan(ang.get("se_deg")),
+        "n_samples": float_or_nan(ang.get("n_samples")),
         "sigma_pct": sigma_pct(phi, phi_exp) if math.isfinite(phi) else math.nan,
         "inconsistent": int(status != "ok"), "reason": "; ".join(flags), "status": status,
-        "com_angle": _num(com.get("mean_deg")), "dt": _num(summary.get("dt")), "steps": _num(summary.get("steps")),
-        "wall_time_s": _num(summary.get("wall_time_s")), "threads": _num(summary.get("threads")),
-        "n_particles": _num(summary.get("n_particles")),
+        "com_angle": float_or_nan(com.get("mean_deg")), "dt": float_or_nan(summary.get("dt")), "steps": float_or_nan(summary.get("steps")),
+        "wall_time_s": float_or_nan(summary.get("wall_time_s")), "threads": float_or_nan(summary.get("threads")),
+        "n_particles": float_or_nan(summary.get("n_particles")),
         "yade_version": str(summary.get("yade_version", "")), "date": str(summary.get("date", "")),
         "host": str(summary.get("host", "")), "machine": str(summary.get("machine", "")),
-        "seed": _num(summary.get("seed")), "preset": str(summary.get("preset", "")),
+        "seed": float_or_nan(summary.get("seed")), "preset": str(summary.get("preset", "")),
     }
 
 
@@ -104,8 +104,8 @@ def flow_columns(folder: str, summary: dict, study: Study) -> dict:
     for a failed run, or when the flow cannot be read); depth in the study's particle diameters, velocity in m/s."""
     out = dict.fromkeys(FLOW_COLUMNS, math.nan)
     if isinstance(summary.get("flow"), dict):          # recorded by the run itself (runs since 2026-12-16 17:00)
-        out["flow_layer_depth_dp"] = _num(summary["flow"].get("flowing_layer_depth_dp"))
-        out["surface_velocity"] = _num(summary["flow"].get("surface_velocity_m_s"))
+        out["flow_layer_depth_dp"] = float_or_nan(summary["flow"].get("flowing_layer_depth_dp"))
+        out["surface_velocity"] = float_or_nan(summary["flow"].get("surface_velocity_m_s"))
         return out
     if summary.get("status") == "failed" or not os.path.exists(os.path.join(folder, FRAMES_FILE)):
         return out
@@ -118,8 +118,8 @@ def flow_columns(folder: str, summary: dict, study: Study) -> dict:
                                             particle.diameter, particle.volume)
     except (InputError, KeyError, ValueError, TypeError):
         return out
-    out["flow_layer_depth_dp"] = _num(depth)
-    out["surface_velocity"] = _num(velocity)
+    out["flow_layer_depth_dp"] = float_or_nan(depth)
+    out["surface_velocity"] = float_or_nan(velocity)
     return out
 
 
@@ -169,7 +169,7 @@ def collect(study_dir: Study | str | Path, preset: str, phi_exp: float | None = 
         s = run_files.read_summary(folder)
         if s is None:
             row = _empty_row(_missing_reason(folder))
-        elif _num(s.get("run")) != run:
+        elif float_or_nan(s.get("run")) != run:
             row = _empty_row(f"summary.json belongs to run {s.get('run')!r}, not {run}")
         elif s.get("preset", preset) != preset:
             row = _empty_row(f"summary.json is from preset {s.get('preset')!r}, not {preset!r}")
@@ -238,7 +238,7 @@ def confirmation_runs(study_dir: Study | str | Path, preset: str, phi_exp: float
             continue
         params = s.get("params") or {}
         row = {"folder": name, **which, "description": str(s.get("description") or name), **summary_row(s, phi_exp)}
-        row.update({f.name: _num(params.get(f.name)) for f in study.factors})
+        row.update({f.name: float_or_nan(params.get(f.name)) for f in study.factors})
         rows.append(row)
     df = pd.DataFrame(rows)
     return study.to_coded(df) if len(df) else df

@@ -22,6 +22,11 @@ def contiguous_ranges(ids: Iterable[int]) -> list[str]:
     return out
 
 
+def run_ranges(runs: Iterable[int]) -> str:
+    """The ranges as prose: [2, 3, 4, 7] -> '2-4, 7' ('none' for no run)."""
+    return ", ".join(contiguous_ranges(runs)) or "none"
+
+
 def parse_runs(text: str | None, df: pd.DataFrame | None = None, flag: str = "--exclude") -> list[int]:
     """'21', '1,2,21' or '9,13-26' -> ints; '*' (or 'inconsistent') -> the runs flagged inconsistent=1 in ``df``."""
     if not text:

@@ -149,14 +149,15 @@ def append_timeseries(folder: str, row: dict, columns: tuple[str, ...] | None = 
         w = csv.writer(f)
         if new:
             w.writerow(cols)
-        w.writerow([_fmt(row.get(c, "")) for c in cols])
+        w.writerow([_csv_value(row.get(c, "")) for c in cols])
 
 
 TIMESERIES_COLUMNS = ("time", "phase", "iter", "angle_deg", "com_angle_deg", "kinetic_energy",
                       "wall_rotation_ratio", "max_overlap_frac", "n_outside", "surface_rms_m")
 
 
-def _fmt(v):
+def _csv_value(v):
+    """A time-series cell: floats to 6 significant digits."""
     return f"{v:.6g}" if isinstance(v, float) else v
 
 
@@ -178,18 +179,22 @@ REPORT_DIGITS = 6     # significant digits of the floats in a report's JSON (com
 #                       beyond what a DEM angle carries, far above the last-bit differences between CPUs
 
 
-def json_safe(obj: Any, digits: int | None = None) -> Any:
-    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python, dict keys -> str; ``digits``: floats rounded to
-    that many significant digits (a report's numbers, so that another CPU's last bit does not rewrite the file)."""
+def json_safe(obj: Any, digits: int | None = None, finite: bool = True) -> Any:
+    """JSON-safe copy: numpy scalars and arrays -> Python numbers and lists, tuples -> lists, dict keys -> str,
+    NaN/inf -> None (``finite=False``: kept, for a record still to be rendered, whose sections test for them);
+    ``digits``: floats rounded to that many significant digits (a report's numbers, so that another CPU's last bit
+    does not rewrite the file)."""
     if isinstance(obj, dict):
-        return {str(k): json_safe(v, digits) for k, v in obj.items()}
+        return {str(k): json_safe(v, digits, finite) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [json_safe(v, digits) for v in obj]
+        return [json_safe(v, digits, finite) for v in obj]
+    if isinstance(obj, np.ndarray) and obj.ndim:
+        return [json_safe(v, digits, finite) for v in obj.tolist()]
     if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
         obj = obj.item()
     if isinstance(obj, float):
         if not math.isfinite(obj):
-            return None
+            return None if finite else obj
         if digits is not None:
             return significant(obj, digits)
     return obj

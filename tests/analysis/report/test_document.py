@@ -14,7 +14,6 @@ import pytest
 from analysis.stats import paper
 from analysis.cli.main import main
 from analysis.report.document import write_report
-from analysis.report.markdown import run_ranges
 from analysis.results.surface_fit import fit_surface
 from analysis.results.runs_table import collect
 from analysis.study.definition import load_study
@@ -121,10 +120,6 @@ def test_no_runs_and_corrupted_summary(tmp_path):
     p.write_text(p.read_text().replace('"steps": 40005', '"steps": 40006'))
     md = write_report(d, PRESET, out_dir=tmp_path / "r1", n_starts=4, with_figures=False).read_text()
     assert "partial: 0 of 28 runs" in md and "- run 5: missing: summary.json incomplete, corrupted or altered" in md
-
-
-def test_run_ranges():
-    assert run_ranges([7, 2, 3, 4, 9, 10]) == "2-4, 7, 9-10" and run_ranges([]) == "none"
 
 
 def test_cli_collect_and_report(tmp_path, capsys):

@@ -1,4 +1,5 @@
-"""Markdown helpers of the report: numbers, p-values, run ranges, tables, a surface in matrix form."""
+"""Markdown helpers of the report: numbers, p-values, the span of the coded factors, tables, a surface in matrix
+form."""
 from __future__ import annotations
 
 from typing import Sequence
@@ -22,6 +23,11 @@ def fmt_p(v) -> str:
     if v is None or not np.isfinite(v):
         return "-"
     return f"{v:.3f}" if v >= 1e-3 else f"{v:.1e}"
+
+
+def factor_span(study) -> str:
+    """'x1..x5' for the study's coded factors."""
+    return f"{study.factor_keys[0]}..{study.factor_keys[-1]}"
 
 
 def md_table(headers: Sequence[str], rows: Sequence[Sequence], align: str | None = None) -> list[str]:

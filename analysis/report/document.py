@@ -24,7 +24,7 @@ from analysis.report.followup_sections import (section_calibration, section_conf
 from analysis.report.run_inspection import inspect_run
 from analysis.results import inspection
 from analysis.results import runs_table as results
-from analysis.results.preset_analysis import analyse_preset, inspection_runs, write_analysis
+from analysis.results.preset_analysis import DIAG_MC, analyse_preset, inspection_runs, write_analysis
 from analysis.study import run_files
 from analysis.study.definition import Study, load_study
 
@@ -53,9 +53,10 @@ def refresh_inspections(study: Study, preset: str, df: pd.DataFrame, out: Path) 
 
 def write_report(study_dir: str | Path | Study, preset: str, out_dir: str | Path | None = None,
                  n_starts: int = 100, with_figures: bool = True,
-                 runs: results.PresetRuns | None = None) -> Path:
+                 runs: results.PresetRuns | None = None, n_mc: int = DIAG_MC) -> Path:
     """Write ``report.md`` (+ PNGs, results.csv, analysis.json, diagnosis*.json) for ``preset``; returns its path.
-    ``runs``: the preset's folders already read (analysis.results.runs_table.collect_preset), else read here."""
+    ``runs``: the preset's folders already read (analysis.results.runs_table.collect_preset), else read here;
+    ``n_starts``, ``n_mc``: the calibration's random starts and each diagnosis's Monte-Carlo draws."""
     study = study_dir if isinstance(study_dir, Study) else load_study(study_dir)
     runs = runs if runs is not None else results.collect_preset(study, preset)
     out = Path(out_dir) if out_dir else study.directory / "report" / preset
@@ -63,7 +64,7 @@ def write_report(study_dir: str | Path | Study, preset: str, out_dir: str | Path
     results.write_results(runs.design, out / "results.csv")
     if with_figures:
         refresh_inspections(study, preset, runs.design, out)
-    pa = analyse_preset(runs, out, n_starts)
+    pa = analyse_preset(runs, out, n_starts, n_mc)
     write_analysis(pa, out)
     made = draw_figures(pa, study, out) if with_figures else {}
     if "diagnosis" not in pa.diagnoses:

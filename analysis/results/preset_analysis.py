@@ -11,6 +11,8 @@ Angles in degrees; coded factors x1..xk; physical values SI.
 """
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import math
 import os
@@ -38,7 +40,7 @@ from analysis.study.definition import Study
 
 ANALYSIS_FILE = "analysis.json"
 DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's default)
-DIAG_MC = 4000         # its draws (the CLI's default)
+DIAG_MC = 4000         # its draws (the CLI's default; a test may ask for fewer)
 DIAG_STEMS = ("diagnosis", "diagnosis_all_runs")
 ESTIMATORS = ("free_surface", "end_wall", "projected_image", "time_averaged")
 TOP_NEAREST, TOP_NARROWEST = 5, 3    # calibrated sets the report lists
@@ -278,22 +280,46 @@ def diagnosis_row(label: str, rep: dict) -> dict[str, Any]:
                   "augmented": {k: a[k] for k in ("rmse", "loo_rmse", "max_abs")}})
 
 
-def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResult,
-                    table: pd.DataFrame | None) -> tuple[dict[str, Any], dict[str, tuple[dict, dict]]]:
+class _TableKey:
+    """A run table as a cache key: equal to another when its CSV text is (the frame itself rides along)."""
+    __slots__ = ("df", "text")
+
+    def __init__(self, df: pd.DataFrame):
+        self.df, self.text = df, df.to_csv(index=False)
+
+    def __hash__(self) -> int:
+        return hash(self.text)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _TableKey) and self.text == other.text
+
+
+@functools.lru_cache(maxsize=8)
+def _paper_diagnosis(table: _TableKey, removed: tuple[int, ...], n_mc: int) -> dict[str, Any]:
+    return run_diagnosis(table.df, "phi", removed, 0.05, n_mc, DIAG_SEED, where="table2.csv")[0]
+
+
+def paper_diagnosis(table: pd.DataFrame, removed: Sequence[int] = (), n_mc: int = DIAG_MC) -> dict[str, Any]:
+    """``analysis diagnose`` on the paper's run table (run, x.., phi), ``removed`` runs left out: a copy of the one
+    computed per process, since the table is the same for every preset's report."""
+    return copy.deepcopy(_paper_diagnosis(_TableKey(table), tuple(removed), n_mc))
+
+
+def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResult, table: pd.DataFrame | None,
+                    n_mc: int = DIAG_MC) -> tuple[dict[str, Any], dict[str, tuple[dict, dict]]]:
     """``analysis diagnose`` on the runs the surface is fitted on (and on all runs when some were left out), beside
-    the same search on the paper's table; (the report's part, stem -> (full record, context))."""
+    the same search on the paper's table, at ``n_mc`` Monte-Carlo draws; (the report's part, stem -> (full record,
+    context))."""
     keys = study.factor_keys
     k = len(keys)
     rows = []
     if table is not None:
         t2 = table[["run"] + keys + ["phi"]].copy()
-        rows.append(diagnosis_row("paper's Table 2 (EDEM), all runs",
-                                  run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where="table2.csv")[0]))
+        rows.append(diagnosis_row("paper's Table 2 (EDEM), all runs", paper_diagnosis(t2, (), n_mc)))
         removed = tuple(study.paper["removed_runs"])
         if removed:
             rows.append(diagnosis_row(f"paper's Table 2, {paper.runs_text(removed)} excluded",
-                                      run_diagnosis(t2, "phi", removed, 0.05, DIAG_MC, DIAG_SEED,
-                                                    where="table2.csv")[0]))
+                                      paper_diagnosis(t2, removed, n_mc)))
     fitted = diagnosis_frame(df, keys, list(s.excluded))
     everything = diagnosis_frame(df, keys)
     sets = [("diagnosis", fitted, f"YADE (this project, preset `{preset}`), the runs the surface is fitted on")]
@@ -306,7 +332,7 @@ def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResul
         if len(d) < need:
             continue
         try:
-            rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {preset}")
+            rep, ctx = run_diagnosis(d, "phi", (), 0.05, n_mc, DIAG_SEED, where=f"YADE runs, preset {preset}")
         except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
             why = why or str(exc)
             continue
@@ -418,16 +444,17 @@ def _sequential(out: Path) -> dict | None:
 
 
 # ----------------------------------------------------------------------------- entry
-def analyse_preset(runs: PresetRuns, out: str | Path, n_starts: int = 100) -> PresetAnalysis:
+def analyse_preset(runs: PresetRuns, out: str | Path, n_starts: int = 100, n_mc: int = DIAG_MC) -> PresetAnalysis:
     """The analysis of ``runs`` (:func:`analysis.results.runs_table.collect_preset`) for a report written to
-    ``out`` (where its inspections and the sequential calibration's record are found)."""
+    ``out`` (where its inspections and the sequential calibration's record are found); ``n_starts``: random starts
+    of the calibration, ``n_mc``: Monte-Carlo draws of each residual diagnosis."""
     study, preset, df = runs.study, runs.preset, runs.design
     out = Path(out)
     target = float(study.experiment["dynamic_angle_deg"])
     s, comparison, table = surfaces(study, df)
     m = merge_paper(df, table)
     keys = study.factor_keys
-    diag, reps = _diagnosis_part(study, preset, df, s, table)
+    diag, reps = _diagnosis_part(study, preset, df, s, table, n_mc)
     record: dict[str, Any] = {
         "study": study.name, "preset": preset, "target_deg": target, "factors": keys,
         "n_design": int(len(df)), "n_done": int((df["status"] != "missing").sum()), "missing": missing_runs(df),

@@ -14,8 +14,11 @@ import pytest
 from analysis.stats import paper
 from analysis.cli.main import main
 from analysis.report.document import write_report
+from analysis.results import preset_analysis
 from analysis.results.surface_fit import fit_surface
 from analysis.results.runs_table import collect
+from analysis.stats.diagnosis import run_diagnosis
+from analysis.study import run_files
 from analysis.study.definition import load_study
 from tests.synthetic.fake_runs import PRESET, STUDY, T2, make_study, table2_runs, write_fake_run
 
@@ -27,6 +30,7 @@ def refit(table):
     """The paper's procedure on its own table, its removed run 21 left out."""
     return paper.compare(table, PRINTED, (21,)).refit
 PNG = b"\x89PNG\r\n\x1a\n"
+QUICK = 200     # Monte-Carlo draws of the diagnoses in a report whose test reads no diagnosis (the default: 4000)
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +60,7 @@ def test_fit_on_collected_table2_is_the_papers_refit(full_study):
 
 
 def test_full_report_sections_and_numbers(full_study):
-    path = write_report(full_study, PRESET, n_starts=8)
+    path = write_report(full_study, PRESET, n_starts=8, n_mc=QUICK)
     assert path == full_study / "report" / PRESET / "report.md"
     md = path.read_text()
     for head in ("## The paper's questions", "## Table 2 reproduced", "### Inconsistent runs",
@@ -93,7 +97,7 @@ def test_confirmation_run_against_target_and_surface(tmp_path):
     centre = {"shear_modulus": 6e6, "restitution": 0.5, "static_friction": 0.5, "rolling_friction": 0.125,
               "interface_energy": 0.06}
     write_fake_run(d, 0, 53.0, 1.2, folder="confirm01", params=centre)
-    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    md = write_report(d, PRESET, n_starts=4, with_figures=False, n_mc=QUICK).read_text()
     row = next(line for line in md.splitlines() if line.startswith("| confirm01 |"))
     b0 = refit(T2).terms["Intercept"]     # at the centre the surface predicts its intercept
     assert "53.00 ± 1.20" in row and "+0.40" in row and f"{b0:.2f} [" in row and "| yes |" in row
@@ -103,7 +107,7 @@ def test_confirmation_run_against_target_and_surface(tmp_path):
 def test_partial_report_skips_the_fit(tmp_path):
     d = make_study(tmp_path)
     table2_runs(d, skip=range(11, 29))
-    md = write_report(d, PRESET, n_starts=4).read_text()
+    md = write_report(d, PRESET, n_starts=4, n_mc=QUICK).read_text()
     assert "**partial: 10 of 28 runs** (missing: 11-28)" in md
     assert "The response surface is not fitted: 10 usable runs" in md and "needs at least 22 runs" in md
     assert "Not available: no response surface was fitted." in md
@@ -113,12 +117,12 @@ def test_partial_report_skips_the_fit(tmp_path):
 
 def test_no_runs_and_corrupted_summary(tmp_path):
     d = make_study(tmp_path)
-    md = write_report(d, PRESET, out_dir=tmp_path / "r0", n_starts=4).read_text()
+    md = write_report(d, PRESET, out_dir=tmp_path / "r0", n_starts=4, n_mc=QUICK).read_text()
     assert "**partial: 0 of 28 runs** (missing: 1-28)" in md and "No finished run yet." in md
     write_fake_run(d, 5, 40.03, 1.13)
     p = d / "runs" / PRESET / "run05" / "summary.json"
     p.write_text(p.read_text().replace('"steps": 40005', '"steps": 40006'))
-    md = write_report(d, PRESET, out_dir=tmp_path / "r1", n_starts=4, with_figures=False).read_text()
+    md = write_report(d, PRESET, out_dir=tmp_path / "r1", n_starts=4, with_figures=False, n_mc=QUICK).read_text()
     assert "partial: 0 of 28 runs" in md and "- run 5: missing: summary.json incomplete, corrupted or altered" in md
 
 
@@ -186,7 +190,7 @@ def test_partial_report_says_the_diagnosis_waits(tmp_path):
     stale = d / "report" / PRESET / "diagnosis.json"
     stale.parent.mkdir(parents=True)
     stale.write_text("{}")                                       # left by a report of a fuller run set
-    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    md = write_report(d, PRESET, n_starts=4, with_figures=False, n_mc=QUICK).read_text()
     assert "The YADE runs are not diagnosed yet: 12 usable runs, the search needs at least 23" in md
     assert not (d / "report" / PRESET / "diagnosis.json").exists()
 
@@ -196,9 +200,26 @@ def test_diagnosis_on_a_design_that_cannot_yet_separate_the_terms(tmp_path):
     rank-deficient: the report says so in the section instead of failing."""
     d = make_study(tmp_path)
     table2_runs(d, skip=range(22, 27), failed=())
-    md = write_report(d, PRESET, n_starts=4, with_figures=False).read_text()
+    md = write_report(d, PRESET, n_starts=4, with_figures=False, n_mc=QUICK).read_text()
     assert "The YADE runs are not diagnosed yet: " in md and "rank" in md
     assert not (d / "report" / PRESET / "diagnosis.json").exists()
+
+
+def test_the_papers_diagnosis_is_computed_once_and_handed_out_as_copies():
+    """The diagnosis of the paper's table is the same for every report of a study: one computation per table,
+    removed runs and draw count, each caller its own copy; another table is another computation."""
+    t2 = T2[["run"] + FACTORS + ["phi"]].copy()
+    direct = run_diagnosis(t2, "phi", (21,), 0.05, QUICK, preset_analysis.DIAG_SEED, where="table2.csv")[0]
+    text = lambda rep: json.dumps(run_files.json_safe(rep), sort_keys=True)      # noqa: E731
+    first = preset_analysis.paper_diagnosis(t2, (21,), QUICK)
+    assert text(first) == text(direct)
+    first["effect"]["kind"] = "changed by its caller"
+    hits = preset_analysis._paper_diagnosis.cache_info().hits
+    again = preset_analysis.paper_diagnosis(t2.copy(), [21], QUICK)
+    assert preset_analysis._paper_diagnosis.cache_info().hits == hits + 1 and text(again) == text(direct)
+    other = t2.assign(phi=t2.phi + np.where(t2.run == 3, 0.5, 0.0))
+    assert text(preset_analysis.paper_diagnosis(other, (21,), QUICK)) != text(direct)
+    assert preset_analysis._paper_diagnosis.cache_info().hits == hits + 1
 
 
 @pytest.fixture(scope="module")
@@ -246,7 +267,7 @@ def test_all_runs_diagnosis_is_removed_when_no_run_is_left_out(full_study):
     out = full_study / "report" / PRESET
     out.mkdir(parents=True, exist_ok=True)
     (out / "diagnosis_all_runs.json").write_text("{}")        # left by a report where run 21 was inconsistent
-    write_report(full_study, PRESET, n_starts=4, with_figures=False)
+    write_report(full_study, PRESET, n_starts=4, with_figures=False, n_mc=QUICK)
     assert not (out / "diagnosis_all_runs.json").exists()
     assert "YADE, all runs" not in (out / "report.md").read_text()
 
@@ -267,7 +288,7 @@ def test_report_files_do_not_move_with_the_last_bit(tmp_path):
         for _ in range(4):
             phi = float(np.nextafter(phi, np.inf))
         write_fake_run(b, r.run, phi, r.phi_sd, status, flags)
-    pa, pb = write_report(a, PRESET, n_starts=8), write_report(b, PRESET, n_starts=8)
+    pa, pb = write_report(a, PRESET, n_starts=8, n_mc=QUICK), write_report(b, PRESET, n_starts=8, n_mc=QUICK)
     files = sorted(p.name for p in pa.parent.iterdir() if p.suffix in (".json", ".md", ".png"))
     assert "diagnosis.json" in files and "contour.png" in files and "report.md" in files
     differ = [n for n in files if n != "report.md" and (pa.parent / n).read_bytes() != (pb.parent / n).read_bytes()]
@@ -281,7 +302,7 @@ def test_the_sequential_calibration_is_rendered_from_its_record(tmp_path):
     parameters, a failed run, the confirmed sets; without a record, no such section."""
     d = make_study(tmp_path)
     table2_runs(d)
-    path = write_report(d, PRESET, n_starts=8, with_figures=False)
+    path = write_report(d, PRESET, n_starts=8, with_figures=False, n_mc=QUICK)
     assert "## Sequential calibration" not in path.read_text()
     std = {"target": 52.6, "tol": 0.5, "se_max": 0.4, "wall_min": 0.8, "p_min": 0.95}
     prop = {"name": "calib01", "x": [0, 0, 0.6, -0.8, 0], "slot": 0, "why": "new point on the predicted target set",
@@ -299,7 +320,7 @@ def test_the_sequential_calibration_is_rendered_from_its_record(tmp_path):
                                    {"name": "calib02", "angle": None, "se": None, "wall": None,
                                     "flags": ["failed: no valid summary"]}]}]}
     (path.parent / "calibration.json").write_text(json.dumps(rec))
-    md = write_report(d, PRESET, n_starts=8, with_figures=False).read_text()
+    md = write_report(d, PRESET, n_starts=8, with_figures=False, n_mc=QUICK).read_text()
     sec = md.split("## Sequential calibration", 1)[1].split("\n## ", 1)[0]
     assert "Stopped: **budget** after 2 new run(s) in 1 round(s)" in sec
     assert "### Confirmed sets: 1 of 3" in sec and "| 2 | 0.8 | 0.055 | 52.71 | 0.33 | +0.11 | 0.97 | 3 |" in sec
@@ -313,9 +334,9 @@ def test_report_is_rendered_from_its_analysis_alone(full_study):
     from analysis.report.document import render
     from analysis.results.preset_analysis import analyse_preset
     from analysis.results.runs_table import collect_preset
-    path = write_report(full_study, PRESET, n_starts=4, with_figures=False)
+    path = write_report(full_study, PRESET, n_starts=4, with_figures=False, n_mc=QUICK)
     out = path.parent
-    rec = json.loads(json.dumps(analyse_preset(collect_preset(full_study, PRESET), out, 4).record))
+    rec = json.loads(json.dumps(analyse_preset(collect_preset(full_study, PRESET), out, 4, QUICK).record))
     assert render(rec, load_study(full_study), {}, out) == path.read_text()
     saved = json.loads((out / "analysis.json").read_text())
     assert saved["n_design"] == 28 and saved["surface"]["fit"]["n"] == 27 and saved["paper"]["best_runs"] == [16, 20, 25]

@@ -11,6 +11,8 @@ Angles in degrees; coded factors x1..xk; physical values SI.
 """
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import math
 import os
@@ -24,20 +26,21 @@ import pandas as pd
 from analysis.errors import InputError
 from analysis.results import inspection
 from analysis.results.residual_loop import regress_residual
-from analysis.results.runs_table import PresetRuns, fit_exclusions, missing_runs, replicate_means
+from analysis.results.runs_table import (PresetRuns, fit_exclusions, float_or_nan, missing_runs,
+                                         replicate_means)
 from analysis.results.surface_fit import ALPHA, SurfaceResult, factor_ranking, fit_surface
 from analysis.stats import paper
 from analysis.stats.calibration import calibrate, prediction_interval
 from analysis.stats.diagnosis import min_runs, run_diagnosis
 from analysis.stats.estimator_comparison import estimator_table, spread_per_run
-from analysis.stats.intervals import contiguous_ranges
+from analysis.stats.intervals import run_ranges
 from analysis.stats.response_surface import Fit, matrix_form, most_significant_factors, read_runs_csv
 from analysis.study import run_files
 from analysis.study.definition import Study
 
 ANALYSIS_FILE = "analysis.json"
 DIAG_SEED = 0          # seed of diagnose's Monte-Carlo calibration (the CLI's default)
-DIAG_MC = 4000         # its draws (the CLI's default)
+DIAG_MC = 4000         # its draws (the CLI's default; a test may ask for fewer)
 DIAG_STEMS = ("diagnosis", "diagnosis_all_runs")
 ESTIMATORS = ("free_surface", "end_wall", "projected_image", "time_averaged")
 TOP_NEAREST, TOP_NARROWEST = 5, 3    # calibrated sets the report lists
@@ -56,22 +59,11 @@ class PresetAnalysis:
 
 # ----------------------------------------------------------------------------- plain data
 def plain(v: Any) -> Any:
-    """``v`` with numpy scalars and arrays, tuples and pandas frames turned into Python numbers, lists and dicts."""
-    if isinstance(v, dict):
-        return {str(k): plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [plain(x) for x in v]
+    """``v`` as the record holds it: run_files.json_safe's Python numbers, lists and dicts, with NaN kept (the
+    sections test for it), a frame as its list of row dicts."""
     if isinstance(v, pd.DataFrame):
-        return [plain(r) for r in v.to_dict("records")]
-    if isinstance(v, np.ndarray):
-        return [plain(x) for x in v.tolist()]
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    return v
+        v = v.to_dict("records")
+    return run_files.json_safe(v, finite=False)
 
 
 def fit_record(fit: Fit) -> dict[str, Any]:
@@ -87,18 +79,6 @@ def fit_record(fit: Fit) -> dict[str, Any]:
                   "ranking": [list(r) for r in factor_ranking(fit)],
                   "t_sorted": sorted(([k, v] for k, v in t.items() if k != "Intercept"), key=lambda kv: -abs(kv[1])),
                   "most_significant": most_significant_factors(fit, 2)})
-
-
-def run_ranges(runs: Sequence[int]) -> str:
-    """[2, 3, 4, 7] -> '2-4, 7' ('none' for no run)."""
-    return ", ".join(contiguous_ranges(runs)) or "none"
-
-
-def _num(v) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 # ----------------------------------------------------------------------------- the paper's side
@@ -255,7 +235,7 @@ def _confirm_rows(study: Study, conf: pd.DataFrame, fit: Fit | None, target: flo
     rows = []
     for _, r in conf.iterrows():
         row = {"description": str(r["description"]), "status": str(r["status"]), "reason": r["reason"] or "",
-               "phi": _num(r["phi"]), "phi_sd": _num(r["phi_sd"]), "delta": _num(r["phi"]) - target,
+               "phi": float_or_nan(r["phi"]), "phi_sd": float_or_nan(r["phi_sd"]), "delta": float_or_nan(r["phi"]) - target,
                "pred": None, "pi_low": None, "pi_high": None, "in_pi": None}
         if r["status"] != "missing" and np.isfinite(r["phi"]) and fit is not None:
             pi = prediction_interval(fit, pd.DataFrame([r[study.factor_keys]]).astype(float))
@@ -300,22 +280,46 @@ def diagnosis_row(label: str, rep: dict) -> dict[str, Any]:
                   "augmented": {k: a[k] for k in ("rmse", "loo_rmse", "max_abs")}})
 
 
-def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResult,
-                    table: pd.DataFrame | None) -> tuple[dict[str, Any], dict[str, tuple[dict, dict]]]:
+class _TableKey:
+    """A run table as a cache key: equal to another when its CSV text is (the frame itself rides along)."""
+    __slots__ = ("df", "text")
+
+    def __init__(self, df: pd.DataFrame):
+        self.df, self.text = df, df.to_csv(index=False)
+
+    def __hash__(self) -> int:
+        return hash(self.text)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _TableKey) and self.text == other.text
+
+
+@functools.lru_cache(maxsize=8)
+def _paper_diagnosis(table: _TableKey, removed: tuple[int, ...], n_mc: int) -> dict[str, Any]:
+    return run_diagnosis(table.df, "phi", removed, 0.05, n_mc, DIAG_SEED, where="table2.csv")[0]
+
+
+def paper_diagnosis(table: pd.DataFrame, removed: Sequence[int] = (), n_mc: int = DIAG_MC) -> dict[str, Any]:
+    """``analysis diagnose`` on the paper's run table (run, x.., phi), ``removed`` runs left out: a copy of the one
+    computed per process, since the table is the same for every preset's report."""
+    return copy.deepcopy(_paper_diagnosis(_TableKey(table), tuple(removed), n_mc))
+
+
+def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResult, table: pd.DataFrame | None,
+                    n_mc: int = DIAG_MC) -> tuple[dict[str, Any], dict[str, tuple[dict, dict]]]:
     """``analysis diagnose`` on the runs the surface is fitted on (and on all runs when some were left out), beside
-    the same search on the paper's table; (the report's part, stem -> (full record, context))."""
+    the same search on the paper's table, at ``n_mc`` Monte-Carlo draws; (the report's part, stem -> (full record,
+    context))."""
     keys = study.factor_keys
     k = len(keys)
     rows = []
     if table is not None:
         t2 = table[["run"] + keys + ["phi"]].copy()
-        rows.append(diagnosis_row("paper's Table 2 (EDEM), all runs",
-                                  run_diagnosis(t2, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where="table2.csv")[0]))
+        rows.append(diagnosis_row("paper's Table 2 (EDEM), all runs", paper_diagnosis(t2, (), n_mc)))
         removed = tuple(study.paper["removed_runs"])
         if removed:
             rows.append(diagnosis_row(f"paper's Table 2, {paper.runs_text(removed)} excluded",
-                                      run_diagnosis(t2, "phi", removed, 0.05, DIAG_MC, DIAG_SEED,
-                                                    where="table2.csv")[0]))
+                                      paper_diagnosis(t2, removed, n_mc)))
     fitted = diagnosis_frame(df, keys, list(s.excluded))
     everything = diagnosis_frame(df, keys)
     sets = [("diagnosis", fitted, f"YADE (this project, preset `{preset}`), the runs the surface is fitted on")]
@@ -328,7 +332,7 @@ def _diagnosis_part(study: Study, preset: str, df: pd.DataFrame, s: SurfaceResul
         if len(d) < need:
             continue
         try:
-            rep, ctx = run_diagnosis(d, "phi", (), 0.05, DIAG_MC, DIAG_SEED, where=f"YADE runs, preset {preset}")
+            rep, ctx = run_diagnosis(d, "phi", (), 0.05, n_mc, DIAG_SEED, where=f"YADE runs, preset {preset}")
         except InputError as exc:        # e.g. the runs done so far cannot separate the quadratic's terms
             why = why or str(exc)
             continue
@@ -440,16 +444,17 @@ def _sequential(out: Path) -> dict | None:
 
 
 # ----------------------------------------------------------------------------- entry
-def analyse_preset(runs: PresetRuns, out: str | Path, n_starts: int = 100) -> PresetAnalysis:
+def analyse_preset(runs: PresetRuns, out: str | Path, n_starts: int = 100, n_mc: int = DIAG_MC) -> PresetAnalysis:
     """The analysis of ``runs`` (:func:`analysis.results.runs_table.collect_preset`) for a report written to
-    ``out`` (where its inspections and the sequential calibration's record are found)."""
+    ``out`` (where its inspections and the sequential calibration's record are found); ``n_starts``: random starts
+    of the calibration, ``n_mc``: Monte-Carlo draws of each residual diagnosis."""
     study, preset, df = runs.study, runs.preset, runs.design
     out = Path(out)
     target = float(study.experiment["dynamic_angle_deg"])
     s, comparison, table = surfaces(study, df)
     m = merge_paper(df, table)
     keys = study.factor_keys
-    diag, reps = _diagnosis_part(study, preset, df, s, table)
+    diag, reps = _diagnosis_part(study, preset, df, s, table, n_mc)
     record: dict[str, Any] = {
         "study": study.name, "preset": preset, "target_deg": target, "factors": keys,
         "n_design": int(len(df)), "n_done": int((df["status"] != "missing").sum()), "missing": missing_runs(df),

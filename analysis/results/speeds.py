@@ -23,6 +23,7 @@ from analysis.results.evaluations import evaluation_of_folder
 from analysis.stats.sequential import point_stats
 from analysis.study import run_files
 from analysis.study.definition import Study
+from analysis.study.presets import preset_keys
 
 PREFIX = "family"
 RUN_BASE = 960
@@ -65,8 +66,8 @@ def speeds_section(study: Study) -> dict:
 
 
 def speed_of(study: Study, preset: str) -> float:
-    """The drum speed [rpm] a preset runs at (its speed_rpm, else the study's [drum] speed_rpm)."""
-    return float(study.presets[preset].get("speed_rpm", study.drum["speed_rpm"]))
+    """The drum speed [rpm] a preset runs at (its speed_rpm, its like chain's, else the study's [drum] speed_rpm)."""
+    return float(preset_keys(study.presets, preset, study.path).get("speed_rpm", study.drum["speed_rpm"]))
 
 
 def family_sets(study: Study) -> list[dict]:

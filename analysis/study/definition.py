@@ -443,9 +443,10 @@ def _speeds_section(src: str, table: Any, presets: dict, drum_rpm: float) -> dic
     if not isinstance(ps, list) or not 1 <= len(ps) <= 3 or any(not isinstance(p, str) or p not in presets for p in ps) \
             or len(set(ps)) != len(ps):
         raise InputError(f"{where} presets = {ps!r} must be a list of 1 to 3 distinct presets of the study ({names})")
-    base_rpm = float(presets[out["base"]].get("speed_rpm", drum_rpm))
+    from analysis.study.presets import preset_keys   # the presets' like chains, resolved where presets are
+    base_rpm = float(preset_keys(presets, out["base"], src).get("speed_rpm", drum_rpm))
     for p in ps:
-        rpm = presets[p].get("speed_rpm")
+        rpm = preset_keys(presets, p, src).get("speed_rpm")
         if rpm is None or isinstance(rpm, bool) or not isinstance(rpm, (int, float)) or float(rpm) == base_rpm:
             raise InputError(f"{where} preset {p!r} must set a speed_rpm other than the base's {base_rpm:g} rpm")
     v = out["replicates"]

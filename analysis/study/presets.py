@@ -1,14 +1,17 @@
 """Run presets of a study: the settings one drum run needs, merged and validated (no YADE).
 
 A preset is a table ``[presets.NAME]`` in study.toml. Every key below has a default; the
-study's [drum] and the named assumptions supply the drum geometry. Times are simulated
-seconds, angles degrees, lengths metres.
+study's [drum] and [assumptions.drum_length] supply the drum geometry. ``like = "BASE"`` makes a
+preset the preset BASE (itself resolved) with the preset's own keys on top, so a variant states
+only what it changes. Times are simulated seconds, angles degrees, lengths metres.
 """
 from __future__ import annotations
 
 import json
 import math
 import os
+
+from typing import Any, Mapping
 
 from analysis.errors import InputError
 from analysis.study.definition import RANGES, Study, check_range
@@ -62,15 +65,16 @@ DEFAULTS: dict[str, object] = {
     "max_overlap_fraction": 0.25,        # of the sphere radius
     "slip_ratio": 0.5,                   # wall-layer rotation below this fraction of the drum's = slip
 }
-# Keys of the settings before issue 27 (one rolling engine): no longer given in study.toml, but still written into
-# the resolved settings, derived from the two intervals above, so that a run recorded with them compares key by
-# key (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
+# Keys of the settings of the single rolling interval: no longer given in study.toml, but still written into the
+# resolved settings, derived from the two intervals above, so that a run recorded with them compares key by key
+# (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
 # object_rolling_demand_every = None when the demand is recomputed with every torque (demand = hold), else the demand.
 RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}
+LIKE = "like"   # a preset's base preset: its keys are the base's, resolved in turn, updated with the preset's own
 
 
 def recorded_rolling_keys(hold: int, demand: int) -> dict:
-    """The pre-issue-27 record of the engine's intervals (RENAMED): what a run made before it holds."""
+    """The single-interval record of the engine's intervals (RENAMED): what a run made before the two holds."""
     return {"object_rolling_every": hold, "object_rolling_demand_every": None if demand == hold else demand}
 
 
@@ -81,19 +85,42 @@ POSITIVE = ("fill_rounds", "fill_max_failures", "fill_settle_time", "n_particles
 INTEGER = ("n_particles", "drum_segments", "fill_rounds", "fill_max_failures")
 
 
+def preset_keys(presets: Mapping[str, Mapping[str, Any]], name: str, where: Any) -> dict:
+    """The keys preset ``name`` of the tables ``presets`` ([presets] of the study file ``where``) gives, its
+    ``like`` chain resolved: the base's keys (its own base's under them), updated with the preset's own; ``like``
+    itself dropped. InputError, one line, for an unknown preset or base, a chain that comes back on itself, or a
+    key no preset takes."""
+    if name not in presets:
+        raise InputError(f"{where}: no preset '{name}' (have: {', '.join(sorted(presets)) or 'none'})")
+    chain = [name]
+    while (base := presets[chain[-1]].get(LIKE)) is not None:
+        src = f"{where}: [presets.{chain[-1]}] {LIKE} = {base!r}"
+        if not isinstance(base, str) or base not in presets:
+            raise InputError(f"{src} must name a preset of the study ({', '.join(sorted(presets)) or 'none'})")
+        if base in chain:
+            cycle = chain[chain.index(base):] + [base]
+            raise InputError(f"{src} closes a cycle ({' -> '.join(cycle)}); a chain must end at a preset without {LIKE}")
+        chain.append(base)
+    keys: dict = {}
+    for n in reversed(chain):
+        own = {k: v for k, v in presets[n].items() if k != LIKE}
+        renamed = [k for k in own if k in RENAMED]
+        if renamed:
+            raise InputError(f"{where}: [presets.{n}]: '{renamed[0]}' is now '{RENAMED[renamed[0]]}' "
+                             f"(object_rolling_hold: steps a torque is held; object_rolling_demand: steps between "
+                             f"recomputations of the demand)")
+        unknown = [k for k in own if k not in DEFAULTS]
+        if unknown:
+            raise InputError(f"{where}: [presets.{n}]: unknown key '{unknown[0]}' "
+                             f"(allowed: {LIKE}, {', '.join(DEFAULTS)})")
+        keys.update(own)
+    return keys
+
+
 def preset_settings(study: Study, name: str) -> dict:
-    """The full settings of preset ``name`` (defaults filled in); raises InputError."""
+    """The full settings of preset ``name`` (its ``like`` chain resolved, defaults filled in); raises InputError."""
+    given = preset_keys(study.presets, name, study.path)
     src = f"{study.path}: [presets.{name}]"
-    if name not in study.presets:
-        raise InputError(f"{study.path}: no preset '{name}' (have: {', '.join(sorted(study.presets)) or 'none'})")
-    given = study.presets[name]
-    renamed = [k for k in given if k in RENAMED]
-    if renamed:
-        raise InputError(f"{src}: '{renamed[0]}' is now '{RENAMED[renamed[0]]}' (object_rolling_hold: steps a torque "
-                         f"is held; object_rolling_demand: steps between recomputations of the demand)")
-    unknown = [k for k in given if k not in DEFAULTS]
-    if unknown:
-        raise InputError(f"{src}: unknown key '{unknown[0]}' (allowed: {', '.join(DEFAULTS)})")
     s = dict(DEFAULTS)
     s.update(given)
     for key, default in (("n_particles", study.drum["n_particles"]), ("drum_diameter", study.drum["diameter"]),

@@ -73,6 +73,10 @@ PRESET_EDITS = {  # id: (old line of the tiny preset, new line(s), substrings)
                                ["wall_friction", "-0.2", "[0, inf)"]),
     "missing_template": ("drum_segments = 24", 'drum_segments = 24\ntemplate = "nosuch.json"',
                          ["nosuch.json", "cannot read clump template"]),
+    "like_unknown_base": ("drum_segments = 24", 'drum_segments = 24\nlike = "nosuch"',
+                          ["[presets.tiny] like = 'nosuch'", "must name a preset of the study"]),
+    "like_cycle": ("drum_segments = 24", 'drum_segments = 24\nlike = "tiny"',
+                   ["[presets.tiny] like = 'tiny'", "closes a cycle (tiny -> tiny)"]),
 }
 CCD_FLAGS = {     # id: (ccd flags replacing the good ones, substrings)
     "unknown_preset": (["--preset", "nosuch"], ["no preset 'nosuch'", "have:"]),

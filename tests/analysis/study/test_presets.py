@@ -119,3 +119,26 @@ def test_a_measure_time_fixes_the_measuring_window_and_nothing_else():
     for bad in (-1.0, float("nan"), float("inf"), True):
         with pytest.raises(InputError, match="measure time"):
             with_measure_time(paper, bad)
+
+
+@pytest.mark.parametrize("extra, msg", [
+    ('like = "nosuch"', "[presets.bad] like = 'nosuch' must name a preset of the study ("),
+    ("like = 3", "[presets.bad] like = 3 must name a preset of the study"),
+    ('like = "bad"', "[presets.bad] like = 'bad' closes a cycle (bad -> bad)"),
+    ('like = "bad2"\n[presets.bad2]\nlike = "bad"', "[presets.bad2] like = 'bad' closes a cycle (bad -> bad2 -> bad)"),
+    ('like = "c1"\n[presets.c1]\nlike = "c2"\n[presets.c2]\nlike = "c1"', "closes a cycle (c1 -> c2 -> c1)"),
+    ('like = "bad2"\n[presets.bad2]\ncolour = 1', "[presets.bad2]: unknown key 'colour' (allowed: like, template"),
+    ('like = "bad2"\n[presets.bad2]\nobject_rolling_every = 1', "[presets.bad2]: 'object_rolling_every' is now"),
+    ('like = "bad2"\n[presets.bad2]\nn_particles = 0', "[presets.bad]: n_particles = 0 must be a number > 0"),
+])
+def test_a_bad_like_chain_is_one_line(tmp_path, extra, msg):
+    with pytest.raises(InputError) as e:
+        preset_settings(_study_with(tmp_path, extra), "bad")
+    assert msg in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_preset_key_overrides_its_base_and_the_base_keeps_its_own(tmp_path):
+    study = _study_with(tmp_path, 'like = "paper_eq7_10rpm"\nspeed_rpm = 25.0\nwall_friction = 0.8')
+    s = preset_settings(study, "bad")
+    assert (s["speed_rpm"], s["wall_friction"], s["spinup_max_time"], s["rolling_model"]) == (25.0, 0.8, 5.0, "object")
+    assert preset_settings(study, "paper_eq7_10rpm")["speed_rpm"] == 10.0

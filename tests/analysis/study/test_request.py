@@ -2,6 +2,8 @@
 import dataclasses
 import hashlib
 import json
+import subprocess
+from collections import defaultdict
 
 import pytest
 
@@ -13,6 +15,21 @@ from analysis.study.request import (Preset, check_runs, digest_of, preset_file_p
                                     resolve_preset, write_preset_file)
 
 STUDY = load_study(ROOT / "studies/acerola_ccd")
+
+
+def _committed_summaries() -> dict[tuple[str, str], list[str]]:
+    """(study folder, preset) -> the summary.json paths of its committed run folders (git ls-files)."""
+    out = subprocess.run(["git", "ls-files", "-z", "--", "studies/*/runs/*/*/summary.json"], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    found = defaultdict(list)
+    for path in filter(None, out.split("\0")):
+        study, _, preset = path.split("/")[1:4]
+        found[(study, preset)].append(path)
+    return dict(found)
+
+
+COMMITTED = _committed_summaries()
+MEASURING_WINDOW = ("measure_min_time", "measure_max_time")
 
 
 def test_digest_is_sha256_of_the_canonical_json():
@@ -92,3 +109,28 @@ def test_rewriting_with_other_settings_reports_the_old_digest(tmp_path):
     changed = Preset.of("paper", {**p.as_dict(), "n_particles": 300})
     assert write_preset_file(str(tmp_path), changed)[1] == p.digest
     assert read_preset_file(str(tmp_path), "paper", changed.digest) == changed
+
+
+def test_the_committed_runs_cover_both_studies_presets_they_are_of():
+    """Every committed run folder is of a preset its study still defines (the next test resolves each)."""
+    presets = {name: set(load_study(ROOT / "studies" / name).presets) for name in ("acerola_ccd", "glass_beads_drum")}
+    assert COMMITTED and all(p in presets[s] for s, p in COMMITTED)
+
+
+@pytest.mark.parametrize("study_name, preset", sorted(COMMITTED))
+def test_every_committed_run_is_of_its_preset_as_resolved(study_name, preset):
+    """The settings digest is that of the resolved settings (like chains followed, defaults filled in), so a
+    study.toml written otherwise but resolving to the same settings leaves every committed run current: a run's
+    recorded preset_digest (runs made since the digest exists) is its preset's, and the settings it recorded agree
+    with the resolved ones on every key both hold (what pipeline._stale_reason compares), but for the measuring
+    window of a confirmation, calibration or speed run (with_measure_time; CCD runs runNN keep the preset's)."""
+    study = load_study(ROOT / "studies" / study_name)
+    resolved = resolve_preset(study, preset)
+    for path in COMMITTED[(study_name, preset)]:
+        rec = json.loads((ROOT / path).read_text())
+        assert rec.get("preset_digest") in (None, resolved.digest), path
+        ran_with = rec["preset_settings"]
+        own_window = path.split("/")[-2].startswith("run")
+        changed = sorted(k for k in resolved.settings if k in ran_with and ran_with[k] != resolved.settings[k]
+                         and (own_window or k not in MEASURING_WINDOW))
+        assert not changed, (path, changed)

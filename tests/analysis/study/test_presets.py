@@ -121,6 +121,18 @@ def test_a_measure_time_fixes_the_measuring_window_and_nothing_else():
             with_measure_time(paper, bad)
 
 
+def test_a_preset_like_another_is_that_preset_with_its_own_keys_on_top():
+    """like = "BASE": the base's resolved settings, the preset's own keys over them, down a chain of any length;
+    ``like`` itself is no setting."""
+    study = load_study(STUDY)
+    eq7 = preset_settings(study, "paper_eq7")
+    assert preset_settings(study, "paper_eq7_40rpm") == {**eq7, "speed_rpm": 40.0}
+    assert preset_settings(study, "paper_eq7_wall05_w5") == {**eq7, "wall_friction": 0.5, "measure_min_time": 5.0,
+                                                             "measure_max_time": 5.0}
+    assert eq7["spinup_max_time"] == preset_settings(study, "paper")["spinup_max_time"] == 2.5
+    assert "like" not in eq7 and study.presets["paper_eq7"]["like"] == "paper"
+
+
 @pytest.mark.parametrize("extra, msg", [
     ('like = "nosuch"', "[presets.bad] like = 'nosuch' must name a preset of the study ("),
     ("like = 3", "[presets.bad] like = 3 must name a preset of the study"),

@@ -33,6 +33,9 @@ KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "seed": (("value",), ()),
 }
 FACTOR_KEYS = ("name", "unit", "levels")
+# [assumptions] entries a run reads (the presets' default drum length, analysis.study.presets): an entry no code
+# reads would look like a setting and set nothing, so an assumption of any other kind is a comment in study.toml
+ASSUMPTIONS_READ = ("drum_length",)
 # physical range of a factor value, by parameter name: (low, low_inclusive, high, high_inclusive)
 RANGES: dict[str, tuple[float, bool, float, bool]] = {
     "shear_modulus": (0.0, False, math.inf, False),
@@ -613,6 +616,10 @@ def load_study(path: str | Path) -> Study:
     assumptions = data.get("assumptions", {})
     if not isinstance(assumptions, dict) or any(not isinstance(v, dict) or "value" not in v for v in assumptions.values()):
         raise InputError(f"{src}: [assumptions]: each entry must be a table with a 'value' key")
+    unread = [k for k in assumptions if k not in ASSUMPTIONS_READ]
+    if unread:
+        raise InputError(f"{src}: [assumptions.{unread[0]}]: no run reads it (read: {', '.join(ASSUMPTIONS_READ)}); "
+                         f"state the assumption as a comment, beside the setting that carries it")
     presets = data.get("presets", {})
     if not isinstance(presets, dict) or any(not isinstance(v, dict) for v in presets.values()):
         raise InputError(f"{src}: [presets]: each preset must be a table [presets.NAME]")

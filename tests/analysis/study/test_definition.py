@@ -114,6 +114,8 @@ def write(tmp_path, text):
     ('jitter_over_r = 0.05', 'jiter_over_r = 0.05', "[clump] unknown key 'jiter_over_r'"),
     ('label = "acerola"', 'label = ""', "[clump] label = '' must be a non-empty string"),
     ('measured_diameter_key = "paper_pycnometer_d_p"', 'measured_diameter_key = "d p"', "is not an identifier"),
+    ('[assumptions.drum_length]', '[assumptions.rolling_model]\nvalue = "capped spring"\n[assumptions.drum_length]',
+     "[assumptions.rolling_model]: no run reads it (read: drum_length); state the assumption as a comment"),
 ])
 def test_validation_errors(tmp_path, old, new, msg):
     assert old in TOML, old

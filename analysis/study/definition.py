@@ -33,6 +33,9 @@ KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "seed": (("value",), ()),
 }
 FACTOR_KEYS = ("name", "unit", "levels")
+# [assumptions] entries a run reads (the presets' default drum length, analysis.study.presets): an entry no code
+# reads would look like a setting and set nothing, so an assumption of any other kind is a comment in study.toml
+ASSUMPTIONS_READ = ("drum_length",)
 # physical range of a factor value, by parameter name: (low, low_inclusive, high, high_inclusive)
 RANGES: dict[str, tuple[float, bool, float, bool]] = {
     "shear_modulus": (0.0, False, math.inf, False),
@@ -443,9 +446,10 @@ def _speeds_section(src: str, table: Any, presets: dict, drum_rpm: float) -> dic
     if not isinstance(ps, list) or not 1 <= len(ps) <= 3 or any(not isinstance(p, str) or p not in presets for p in ps) \
             or len(set(ps)) != len(ps):
         raise InputError(f"{where} presets = {ps!r} must be a list of 1 to 3 distinct presets of the study ({names})")
-    base_rpm = float(presets[out["base"]].get("speed_rpm", drum_rpm))
+    from analysis.study.presets import preset_keys   # the presets' like chains, resolved where presets are
+    base_rpm = float(preset_keys(presets, out["base"], src).get("speed_rpm", drum_rpm))
     for p in ps:
-        rpm = presets[p].get("speed_rpm")
+        rpm = preset_keys(presets, p, src).get("speed_rpm")
         if rpm is None or isinstance(rpm, bool) or not isinstance(rpm, (int, float)) or float(rpm) == base_rpm:
             raise InputError(f"{where} preset {p!r} must set a speed_rpm other than the base's {base_rpm:g} rpm")
     v = out["replicates"]
@@ -612,6 +616,10 @@ def load_study(path: str | Path) -> Study:
     assumptions = data.get("assumptions", {})
     if not isinstance(assumptions, dict) or any(not isinstance(v, dict) or "value" not in v for v in assumptions.values()):
         raise InputError(f"{src}: [assumptions]: each entry must be a table with a 'value' key")
+    unread = [k for k in assumptions if k not in ASSUMPTIONS_READ]
+    if unread:
+        raise InputError(f"{src}: [assumptions.{unread[0]}]: no run reads it (read: {', '.join(ASSUMPTIONS_READ)}); "
+                         f"state the assumption as a comment, beside the setting that carries it")
     presets = data.get("presets", {})
     if not isinstance(presets, dict) or any(not isinstance(v, dict) for v in presets.values()):
         raise InputError(f"{src}: [presets]: each preset must be a table [presets.NAME]")

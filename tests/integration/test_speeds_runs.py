@@ -36,7 +36,7 @@ def test_the_family_runs_at_both_speeds_once_and_is_reported(tmp_path, capsys):
     assert len(set(ids)) == 6                                                  # each run its own seed
     assert not list((d / "runs" / "paper_eq7" / "logs").glob("paper_eq7_*rpm.family*.log"))
     page = (d / "report" / "paper_eq7" / "speeds.md").read_text()
-    assert "6 of 6 runs ended" in page and "**The sets differ most at" in page
+    assert "6 of 6 runs ended" in page and "**The measurement that tells them apart**" in page
     stamp = (d / "runs" / PRESETS[0] / "family01" / "summary.json").stat().st_mtime_ns
     assert speeds_run.run_speeds(str(d), jobs=2, poll_s=0.1, launcher=fake) == 0
     assert "6 finished, 0 to run" in capsys.readouterr().out

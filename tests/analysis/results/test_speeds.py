@@ -50,7 +50,7 @@ def test_the_speed_with_the_largest_spread_between_the_sets_is_named(study):
     assert best["rpm"] == 10.0 and best["z"] == pytest.approx(3.0 / math.hypot(0.5, 0.5))
     assert rec["runs_planned"] == 6 and rec["runs_ended"] == 6
     page = speeds_report.markdown(run_files.json_safe(rec), ["static_friction", "rolling_friction"], "make speeds")
-    assert "**The sets differ most at 10 rpm**" in page and "set 3 stands 3.00 +- 0.71 deg above set 1" in page
+    assert "The sets' angles differ most at 10 rpm" in page and "set 3 stands 3.00 +- 0.71 deg above set 1" in page
     assert "| 2 | 0.67 | 0.054 |" in page
     png = speeds_report.figure(rec, study / "speeds.png", ["static_friction", "rolling_friction"])
     assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"

@@ -108,7 +108,7 @@ CONFIRM_ARGS = --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $
 confirm: setup
 	$(PYTHON) -m analysis confirm $(CONFIRM_ARGS)
 
-# make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16]: the sequential, regime-aware calibration (issue 24):
+# make calibrate [PRESET=paper_eq7] [BATCH=2] [BUDGET=16]: the sequential, regime-aware calibration:
 # reuses every finished run of the preset, proposes BATCH runs a round on the predicted target set where the bed
 # turns with margin (study.toml [calibration]), runs them (runs/<preset>/calibNN), refits, repeats until the
 # [calibration] standard holds for its n_sets sets or BUDGET new runs are spent; resumable (runs/<preset>/calibrate.json);
@@ -123,7 +123,7 @@ calibrate: setup
 	  $(if $(ACCOUNT),--account $(ACCOUNT))
 
 # make screen CANDIDATES="paper_eq7_wall05 paper_eq7_jkr@16,12,20,26,27" [JOBS=1] [POINTS=16,22] [NO_RUN=1]: the
-# loop's screen (issue 25): each candidate preset simulated at the decisive design runs ([screen] in study.toml
+# loop's screen: each candidate preset simulated at the decisive design runs ([screen] in study.toml
 # chooses them from the baseline's residual; NAME@runs gives a costly candidate its own), then ranked by the
 # consistent-run RMSE against EDEM it predicts, with SEs and core-hours: report/model_loop/screen/
 SCREEN_JOBS = $(if $(filter command line environment,$(origin JOBS)),$(JOBS),1)
@@ -174,14 +174,14 @@ contact-table: setup
 bench-scaling: setup
 	bench/speed/run_scaling.sh
 
-# oracle calls to a confirmed 52.6-deg set, the sequential loop against GrainLearning (issue 24), on the analytic
+# oracle calls to a confirmed 52.6-deg set, the sequential loop against GrainLearning, on the analytic
 # oracles: bench/calibration/results.json; GrainLearning only in a venv outside the repository (VENV=/work/venv-gl)
 .PHONY: bench-calibration
 bench-calibration: setup
 	bench/calibration/run_bench.sh
 
 # oracle calls to one set meeting two measurements (angle and flowing-layer depth), the joint loop against
-# GrainLearning with the same observables (issue 35): bench/calibration/results_joint.json
+# GrainLearning with the same observables: bench/calibration/results_joint.json
 .PHONY: bench-calibration-joint
 bench-calibration-joint: setup
 	bench/calibration/run_bench_joint.sh
@@ -196,7 +196,7 @@ bench-calibration-overhead: setup
 bench-verlet: setup
 	bench/speed/run_profile.sh 0.02,0.05,0.1,0.3
 
-# ---- a third code as referee (issue 16, docs/crosscheck.md) -----------------
+# ---- a third code as referee (docs/crosscheck.md) ---------------------------
 # make crosscheck [POINTS=27,28,23,24,...] [COHESION=matched|off]: the same drum in LIGGGHTS 3.8.0 (Debian's
 # liggghts, installed here only, as root, if missing) at those design points, one at a time at nice 19, into
 # studies/acerola_ccd/crosscheck/liggghts_cdt/runNN[_cohoff]/ (resumable: a finished point is never rerun, an

@@ -1,4 +1,4 @@
-"""CLI verb ``crosscheck``: the drum in LIGGGHTS 3.8.0 at chosen design points (issue 16, docs/crosscheck.md).
+"""CLI verb ``crosscheck``: the drum in LIGGGHTS 3.8.0 at chosen design points: a referee (docs/crosscheck.md).
 
 ``/usr/bin/python3 -m analysis crosscheck run --study DIR [--points 27,28,...] [--cohesion matched|off]
 [--preset NAME]`` runs (or resumes, or skips when finished) each point, one at a time, into

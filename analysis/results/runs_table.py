@@ -103,7 +103,7 @@ def flow_columns(folder: str, summary: dict, study: Study) -> dict:
     """The two flow observables of a finished run's measuring phase, from its frames (NaN without frames,
     for a failed run, or when the flow cannot be read); depth in the study's particle diameters, velocity in m/s."""
     out = dict.fromkeys(FLOW_COLUMNS, math.nan)
-    if isinstance(summary.get("flow"), dict):          # recorded by the run itself (runs since 2026-12-16 17:00)
+    if isinstance(summary.get("flow"), dict):          # recorded by the run itself; older runs: read from frames
         out["flow_layer_depth_dp"] = float_or_nan(summary["flow"].get("flowing_layer_depth_dp"))
         out["surface_velocity"] = float_or_nan(summary["flow"].get("surface_velocity_m_s"))
         return out

@@ -1,4 +1,4 @@
-"""The loop's screen (issue 25): candidate model variants (presets) measured at a few decisive design runs
+"""The loop's screen: candidate model variants (presets) measured at a few decisive design runs
 against the baseline preset, before any full design is spent on them. No YADE import.
 
 Residual = YADE phi - EDEM phi of the same design run (Table 2), as in analysis.results.residual_loop. A

@@ -1,4 +1,4 @@
-"""The calibration's confirmed family at other drum speeds (``make speeds``, issue 24 item 4): which speed tells
+"""The calibration's confirmed family at other drum speeds (``make speeds``): which speed tells
 the sets apart.
 
 The sets of ``report/<base>/calibration.json`` all give the experiment's angle at the base preset's speed; the

@@ -1,4 +1,4 @@
-"""``loop screen`` (issue 25): simulate candidate presets at the decisive design runs through the one launcher
+"""``loop screen``: simulate candidate presets at the decisive design runs through the one launcher
 (the design's own run ids, seeds and fills, in ``runs/<candidate>/runNN``, where a later full CCD of the
 winner finds them), then measure and rank them (analysis.results.screen) and write
 ``report/model_loop/screen/screen.{json,md,png}``."""

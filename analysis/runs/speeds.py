@@ -1,5 +1,5 @@
 """``make speeds`` -> ``python3 -m analysis speeds``: the calibration's confirmed family at the study's other drum
-speeds (issue 24 item 4; what is measured and how: analysis.results.speeds).
+speeds (what is measured and how: analysis.results.speeds).
 
 Every set of ``report/<base>/calibration.json`` is run at every ``[speeds] presets`` preset, ``[speeds]
 replicates`` times, in one yade-batch campaign through the one launcher (analysis.runs.batch_runner: all the

@@ -1,5 +1,5 @@
 """Sequential, regime-aware calibration: propose runs on the predicted target set where the bed turns with margin,
-replicate the promising ones, stop when a family of sets meets the confirmation standard (issue 24).
+replicate the promising ones, stop when a family of sets meets the confirmation standard.
 
 The loop is one class, :class:`Calibrator`; what evaluates a proposal is passed in (an ``Evaluator``: an analytic
 oracle for the tests and the benchmark, YADE through the one launcher in ``analysis.runs.calibrate``). Everything

@@ -20,7 +20,7 @@ quaternions are (w, x, y, z), unit, rotating a clump's body frame into the lab f
 ``member_radii``    (n, m) f8    member sphere radii [m]
 ==================  ===========  =====================================================================
 
-Runs before 2026-12-18 stored ``pos``, ``quat``, ``vel``, ``angvel`` as float32 (f4); :func:`read_frames` reads
+Older runs store ``pos``, ``quat``, ``vel``, ``angvel`` as float32 (f4) instead; :func:`read_frames` reads
 both and gives float32 arrays. The compact form is 42 % smaller (a paper run's 80 frames: 2.53 -> 1.47 MB) and moves
 no number read from it by more than 0.009 deg (four angle estimators) or 0.14 % (flowing-layer depth, surface
 velocity, wall ratio) on five committed runs (bench/validation/frames_compact.json).
@@ -156,7 +156,7 @@ def pack_frames(work: str, member_offsets, member_radii) -> str | None:
     return out
 
 
-# --------------------------------------------------------------------------- the compact encoding (issue 26)
+# --------------------------------------------------------------------------- the compact encoding (its error: above)
 POS_STEP = 1e-6            # m: positions as integer micrometres (a clump is ~8 mm; the angle fit's scatter ~1 mm)
 QUAT_SCALE = 32767         # unit quaternions as int16 (1/32767 ~ 3e-5 of a unit)
 
@@ -184,7 +184,7 @@ def read_frames(path: str) -> Frames:
         path = os.path.join(path, FRAMES_FILE)
     try:
         with np.load(path) as z:
-            compact = "pos_um" in z.files        # runs since 2026-12-18 (encode_compact); float32 before
+            compact = "pos_um" in z.files        # written by encode_compact; older runs: float32
             per = decode_compact(z) if compact else {}
             data = {k: per[k] if k in per else z[k] for k in Frames.__dataclass_fields__}
     except FileNotFoundError:

@@ -16,8 +16,8 @@ from typing import Iterable
 
 from analysis.errors import InputError
 
-# a run's peak bytes per clump when none has finished yet, measured on the largest finished run folder when this
-# was written (2026-12-18): studies/acerola_ccd/runs/paper_eq7/confirm02r02, 5.3 MB for its 627 clumps with a 5-s
+# a run's peak bytes per clump when none has finished yet, measured on the largest run folder on 2026-12-18,
+# studies/acerola_ccd/runs/paper_eq7/confirm02r02: 5.3 MB for its 627 clumps with a 5-s
 # window (float32 frames), twice that at its peak: 17 kB a clump, rounded up
 BYTES_PER_CLUMP = 18_000
 MARGIN_BYTES = 8 << 20          # kept free beyond the runs' need: the results, report and figures

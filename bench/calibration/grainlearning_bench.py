@@ -1,4 +1,4 @@
-"""make bench-calibration (issue 24, item 6): oracle calls to a CONFIRMED 52.6-deg set, GrainLearning against the
+"""make bench-calibration: oracle calls to a CONFIRMED 52.6-deg set, GrainLearning against the
 package's sequential loop, on the same analytic oracles, the same box and the same standard.
 
 Runs under the bench-only venv (/work/venv-gl by default, made by bench/calibration/run_bench.sh: Debian's

@@ -1,4 +1,4 @@
-"""make bench-calibration-joint (issue 35, item 8): oracle calls to ONE confirmed set meeting two measurements at
+"""make bench-calibration-joint: oracle calls to ONE confirmed set meeting two measurements at
 once (the dynamic angle and the flowing-layer depth), the package's joint loop against GrainLearning, on the
 analytic oracles ``drum_depth`` (the depth identifies mu_s, mu_r with the angle) and ``drum_flat_depth`` (a depth
 that carries no information: the loop must say ``identified: false``), the same box and the same standard.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make bench-calibration (issue 24, item 6): oracle calls to a confirmed 52.6-deg set, the package's sequential loop
+# make bench-calibration: oracle calls to a confirmed 52.6-deg set, the package's sequential loop
 # (first confirmed set and three; and as a one-target calibration, --sets 1) against GrainLearning (one), on the analytic oracles drum and drum_curved
 # (tests/synthetic/calibration_oracles.py), the study's box and its [calibration] standard, SEEDS seeds each.
 # GrainLearning lives only in a bench venv OUTSIDE the repository (default /work/venv-gl: Debian's python3 with

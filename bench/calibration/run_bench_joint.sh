@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make bench-calibration-joint (issue 35, item 8): oracle calls to one set meeting two measurements at once (the
+# make bench-calibration-joint: oracle calls to one set meeting two measurements at once (the
 # dynamic angle and the flowing-layer depth), the package's joint loop against GrainLearning with the same
 # observables, on the oracles drum_depth and drum_flat_depth (tests/synthetic/calibration_oracles.py). Each twin
 # study is a copy of studies/acerola_ccd/study.toml aimed at a known truth's two values (joint_bench.py study).

@@ -11,9 +11,10 @@ machine hit all of them), each 100 warm-up steps then STEPS timed steps:
 - ``hold1_demand10``: torques every step, demand every 10 steps (preset paper_eq7);
 - ``walk_every10``: the demand's walk over the contacts alone, every 10 steps, no torque (what of paper_eq7's
   engine cost is the walk; the rest, hold1_demand10 minus it, is applying the torques every step);
-- with OLD, the path of a contact_model.py from before issue 27 (e.g. ``git show 0c87488:yade_scripts/contact_model.py
-  > /tmp/old_contact_model.py``), its engines too: ``old_reference_every10``, ``old_reference_every1``
-  (apply_object_rolling_torques) and ``old_split_k10`` (its ObjectRolling), the same settings in that order.
+- with OLD, the path of a contact_model.py with the two earlier engines (e.g. ``git show
+  0c87488:yade_scripts/contact_model.py > /tmp/old_contact_model.py``), its engines too: ``old_reference_every10``,
+  ``old_reference_every1`` (apply_object_rolling_torques) and ``old_split_k10`` (its ObjectRolling), the same settings
+  in that order.
 VARIANTS: a comma list of them (default: none and the three new ones). Prints one JSON line per sample: ms per
 step, the variant's overhead over ``none`` of the same round, YADE's engine timing (the object-rolling PyRunner's
 own ms per step over the other engines' ms per step) and the engine's totals (torque applied and demanded over the
@@ -43,7 +44,7 @@ rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
 out_path = sys.argv[4] if len(sys.argv) > 4 else "bench/speed/results/object_rolling.json"
 chosen = sys.argv[5].split(",") if len(sys.argv) > 5 else ["none", "hold10", "hold1", "hold1_demand10", "walk_every10"]
 old = None
-if len(sys.argv) > 6:                        # the engines before issue 27, imported as module old_contact_model
+if len(sys.argv) > 6:                        # the two earlier engines, imported as module old_contact_model
     spec = importlib.util.spec_from_file_location("old_contact_model", sys.argv[6])
     old = sys.modules["old_contact_model"] = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(old)

@@ -1,6 +1,6 @@
 """The compact frames encoding (analysis.study.frames.encode_compact: positions as integer micrometres, quaternions
 as int16, velocities as float16) on committed runs: bytes of frames.npz before and after, and every angle estimator
-and flow number read from them before and after (issue 26: each must move by less than 0.05 deg, or 1 %).
+and flow number read from them before and after (the encoding's bound: each must move by less than 0.05 deg, or 1 %).
 
     /usr/bin/python3 bench/validation/frames_compact.py RUN_FOLDER... > bench/validation/frames_compact.json
 """

@@ -1,4 +1,4 @@
-"""Bad input (issue 6): study files, presets, job tables, measured data and CLI flags are refused
+"""Bad input: study files, presets, job tables, measured data and CLI flags are refused
 before anything starts, with ONE line on stderr (file, row/key, value, allowed range), exit 2,
 no traceback, and nothing already computed is touched (runs/ and results/ hashed before/after).
 

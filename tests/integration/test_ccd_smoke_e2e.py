@@ -11,8 +11,8 @@ No bigger than the stages it proves: 24 of the 28 design runs are already there 
 Table 2 angles posing as YADE's, tests/synthetic/fake_runs.py), so ``make ccd`` simulates the other four (runs
 21, 22, 27, 28: a slipping bed, a steep one and the centre pair) through yade-batch, and the statistics stages
 get a whole design to fit. Every YADE stage still runs for real (job table, launcher, drum, frames, publish,
-collect, report, resume, the confirmation run); 24 more tiny drums would prove nothing more (issue 26: 207 s of a
-14-min suite on an AMD EPYC box).
+collect, report, resume, the confirmation run); 24 more tiny drums would prove nothing more (simulated, they took 207 s
+of a 14-min suite on a 2-core AMD EPYC box).
 """
 import json
 import os

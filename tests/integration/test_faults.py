@@ -1,4 +1,4 @@
-"""Faults (issue 6): numerical blow-ups are caught and recorded, kill -9 anywhere is recovered by
+"""Faults: numerical blow-ups are caught and recorded, kill -9 anywhere is recovered by
 running ``make ccd`` again (finished runs kept byte for byte, nothing left running, no run computed
 twice), damaged run files are detected and the run redone, and a run is deterministic.
 

@@ -1,4 +1,4 @@
-"""A full disk and a folder that cannot be written, on real small tmpfs mounts (issue 26, item 2): one line naming
+"""A full disk and a folder that cannot be written, on real small tmpfs mounts: one line naming
 the folder and what is missing, exit 2, nothing finished damaged, nothing started, and the same command completes
 once the cause is gone. Needs root to mount (CI runs as root); elsewhere the tests skip, and in CI (CI=true) a
 mount that cannot be made fails instead of skipping."""

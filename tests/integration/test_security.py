@@ -1,4 +1,4 @@
-"""Security of running simulations (issue 6): no YADE job listens on any port, yade-batch's status
+"""Security of running simulations: no YADE job listens on any port, yade-batch's status
 page is on loopback only, and a hostile job-table cell is refused before any YADE reader evaluates it.
 
 Sockets are read from /proc/PID/net/{tcp,tcp6,udp,udp6}, mapped to the processes of the run's tree

@@ -1,4 +1,4 @@
-"""``make ccd SCHEDULER=slurm`` against a real slurmctld/slurmd started here (issue 7).
+"""``make ccd SCHEDULER=slurm`` against a real slurmctld/slurmd started here.
 
 A private single-node SLURM (tests/integration/slurm_cluster.py: generated munge key, munged, slurmctld,
 slurmd, all in a temporary folder) runs for the module and is stopped afterwards, with nothing of it left

@@ -1,10 +1,10 @@
 """The oracle of the object-rolling engine (yade_scripts.contact_model.ObjectRolling): the reference engine.
 
-``apply_object_rolling_torques`` is the engine preset paper_object_rolling ran until issue 27 (it lived in
-yade_scripts/contact_model.py, commit 0c87488), kept as it was, with two changes that leave its torques alone:
-its sphere -> particle map is made at every call (the drum's cached map, bind_particles, and its staleness check
-are gone), and ``lever`` may hand it the contacts' sum instead of walking them. ``HeldDemand`` is, built on it,
-the schedule of the split engine preset paper_eq7 ran until then (contact_model.ObjectRolling of that commit):
+``apply_object_rolling_torques`` is the engine preset paper_object_rolling ran before the one ObjectRolling
+engine (in yade_scripts/contact_model.py of commit 0c87488), kept as it was, with two changes that leave its
+torques alone: its sphere -> particle map is made at every call (the drum's cached map, bind_particles, and its
+staleness check are gone), and ``lever`` may hand it the contacts' sum instead of walking them. ``HeldDemand`` is,
+built on it, the schedule of the split engine preset paper_eq7 ran (contact_model.ObjectRolling of that commit):
 a torque at every step from the particle's current spin, Eq. 7's demand from the walk at the first call and
 every K calls. Neither is used by the drum: tests/physics/test_object_rolling.py steps the same scenes with the
 oracle and with the engine.

@@ -6,7 +6,7 @@ then, and the only one is Eq. 7's: the spin decays linearly at mu_r sum(R_i Fn_i
 contact's distance from the particle's centre of mass. At rest it must stay at rest (no chatter). The engine
 runs at the intervals (hold, demand) of the presets: (10, 10) paper_object_rolling, (1, 1)
 paper_object_every_step, (1, 10) paper_eq7, and (5, 10), which no preset uses. Against the oracle
-(object_rolling_oracle.py, the engines the presets ran before issue 27): the same spins, step by step.
+(object_rolling_oracle.py, the two engines the presets ran before this one): the same spins, step by step.
 """
 import math
 
@@ -117,7 +117,7 @@ def test_a_changed_body_count_binds_the_engine_again():
 def test_the_engine_binds_again_after_the_scene_is_replaced(tmp_path, steps_after_save):
     """A scene replaced by one with the same number of bodies (a resume's O.load) is bound again: the torque
     goes to the new scene's particle, not to the old scene's state; also when it is loaded at the very iteration
-    it was saved at (what the engine's binding before issue 27 did not see)."""
+    it was saved at (same body count, same iteration: only the scene object itself tells the two apart)."""
     mat, floor = _scene(static_friction=0.0, hold=1, demand=10)
     s = O.bodies.append(utils.sphere((0, 0, R * 0.999), R, material=mat))
     O.run(3000, True)
@@ -167,7 +167,7 @@ def test_bad_intervals_are_refused():
             cm.ObjectRolling(MU_R, hold, demand)
 
 
-# ---- against the oracle: the engines the presets ran before issue 27 ----------------------------------------
+# ---- against the oracle: the two engines the presets ran before this one ----------------------------------
 ORACLES = {  # (hold, demand): (the old engine's PyRunner command, its iterPeriod)
     (10, 10): ("oracle.apply_object_rolling_torques({mu_r}, O.dt, 10)", 10),     # paper_object_rolling
     (1, 1): ("oracle.apply_object_rolling_torques({mu_r}, O.dt, 1)", 1),         # paper_object_every_step

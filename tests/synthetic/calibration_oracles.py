@@ -1,4 +1,4 @@
-"""Analytic oracles for the sequential calibration (issue 24): a drum-like angle with a slip regime, noise and a
+"""Analytic oracles for the sequential calibration: a drum-like angle with a slip regime, noise and a
 curved target set, in the acerola study's physical factors. Each is ``f(params, seed) -> {"angle_deg", "se_deg",
 "wall_ratio", "flags"}``; ``true_angle`` and ``true_wall`` give the noise-free values the tests judge by.
 

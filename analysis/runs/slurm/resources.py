@@ -13,7 +13,7 @@ from analysis.model.contact_params import rayleigh_time
 from analysis.study.presets import load_template
 from analysis.study.request import Preset
 
-# ---- measured here (2 cores, Debian 12, YADE 2023.02a, 2026-12-13), the basis of --time and --mem ----
+# ---- measured on the 2-core Debian 12 VM (YADE 2023.02a, 2026-12-13), the basis of --time and --mem ----
 # The code's cost: a step costs about the same per clump (contact detection and the contact law scale with the
 # clumps). Measured on the slowest run so far, studies/acerola_ccd/runs/paper/run01 (its summary.json:
 # wall_time_s 2572.6 for 97 170 steps of its n_particles 627 clumps, 1 thread, three YADE jobs sharing the two

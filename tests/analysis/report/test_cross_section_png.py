@@ -1,5 +1,5 @@
 """A run's cross-section picture is derived (run_files.DERIVED_FILES): a clone holds none, the run check does
-not need it, and the report draws it again from the run's snapshot (issue 26: a run adds only its data)."""
+not need it, and the report draws it again from the run's snapshot (so a run commits only its data)."""
 import shutil
 
 from analysis.paths import ROOT

@@ -274,7 +274,7 @@ def test_all_runs_diagnosis_is_removed_when_no_run_is_left_out(full_study):
 
 def test_report_files_do_not_move_with_the_last_bit(tmp_path):
     """What another CPU changes is the last bit of the floats; the report's JSON, Markdown and figures must not
-    change with it (issue 26: make ccd rewrote report/paper on an AMD EPYC box). Two copies of Table 2 posing as
+    change with it (else make ccd on another CPU rewrites the committed report). Two copies of Table 2 posing as
     YADE runs, each angle moved off EDEM's by a fixed pattern (so the YADE-EDEM residuals are not exactly 0, a
     degenerate case no run gives); in the second copy every angle is nudged 4 ulp more (relative ~1e-15). The
     two reports: the same bytes, file by file (the Markdown without its own folder's path)."""

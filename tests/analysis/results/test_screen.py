@@ -138,7 +138,7 @@ def test_bad_requests_are_one_line_errors(study, capsys):
 
 
 def test_the_acerola_screen_rules_pick_the_issues_points():
-    """The committed [screen] rules on the committed paper_eq7 runs choose the runs issue 25 names: the worst
+    """The committed [screen] rules on the committed paper_eq7 runs choose the decisive runs: the worst
     misses 16 and 22, the mu_r pair 23/24, the centre 27 and a slipping bed at mu_s 0.2."""
     base, why, _ = runs_screen.plan("studies/acerola_ccd", ["paper_eq7_wall05"])
     runs = [p["run"] for p in why]

@@ -84,7 +84,7 @@ def test_the_corrected_model_preset_applies_eq7_every_step():
     assert (s["rolling_model"], s["object_rolling_hold"], s["object_rolling_demand"]) == ("object", 1, 10)
 
 
-# (hold, demand) of each preset, and the keys its runs recorded before issue 27 (every, demand_every): unchanged,
+# (hold, demand) of each preset, and the keys its finished runs recorded (every, demand_every): unchanged,
 # so that no finished run is set aside as stale (pipeline._stale_reason compares the keys a run recorded)
 ROLLING = {"paper": (10, 10, 10, None), "paper_lever": (10, 10, 10, None), "smoke": (10, 10, 10, None),
            "paper_object_rolling": (10, 10, 10, None), "paper_object_every_step": (1, 1, 1, None),

@@ -292,7 +292,7 @@ def _fixed_section(src: str, table: Any, factor_names: list[str]) -> dict[str, f
     return out
 
 
-# [calibration] key -> default (None: required when the section is used); make calibrate, issue 24
+# [calibration] key -> default (None: required when the section is used); make calibrate
 CALIBRATION_DEFAULTS: dict[str, Any] = {
     "free": None,             # the two factor keys the family is traced in; the others stay at the design centre
     "tol_deg": 0.5,           # a confirmed set's replicated mean within this of the experiment's angle
@@ -377,7 +377,7 @@ def _clump_section(src: str, table: Any) -> dict[str, Any]:
     return out
 
 
-# [screen] key -> default (None: required when the section is used); python3 -m analysis loop screen, issue 25
+# [screen] key -> default (None: required when the section is used); python3 -m analysis loop screen
 SCREEN_DEFAULTS: dict[str, Any] = {
     "baseline": None,         # the preset the candidates are measured against (it must have the design's runs)
     "worst": 2,               # points: the baseline's largest misses against the reference among consistent runs,
@@ -424,7 +424,7 @@ def _screen_section(src: str, table: Any, factor_keys: list[str], presets: dict)
     return out
 
 
-# [speeds] key -> default (None: required when the section is used); make speeds, issue 24 item 4
+# [speeds] key -> default (None: required when the section is used); make speeds
 SPEEDS_DEFAULTS: dict[str, Any] = {
     "base": None,             # the preset whose calibration's confirmed sets are run (report/<base>/calibration.json)
     "presets": None,          # presets that differ from it in their drum speed (speed_rpm), one or more
@@ -458,7 +458,7 @@ def _speeds_section(src: str, table: Any, presets: dict, drum_rpm: float) -> dic
     return out
 
 
-# [crosscheck] key -> default (None: required when the section is used); python3 -m analysis crosscheck, issue 16
+# [crosscheck] key -> default (None: required when the section is used); python3 -m analysis crosscheck
 CROSSCHECK_DEFAULTS: dict[str, Any] = {
     "preset": None,           # whose drum, particle count and phase rules the LIGGGHTS points take
     "points": None,           # the design runs of the table (and of crosscheck run), in table order

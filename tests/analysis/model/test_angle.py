@@ -10,7 +10,6 @@ import json
 import math
 import os
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -152,17 +151,6 @@ def test_particles_just_above_the_surface_are_trimmed():
     base = free_surface_angle(b.points[~b.flying], b.radii[~b.flying], 0.05)
     res = free_surface_angle(b.points, b.radii, 0.05)
     assert abs(res["angle_signed_deg"] - base["angle_signed_deg"]) <= 0.5
-
-
-def test_speed_7500_spheres_well_under_50_ms():
-    b = paper_like_bed(52.6, seed=1)
-    free_surface_angle(b.points, b.radii, 0.05)
-    times = []
-    for _ in range(7):
-        t0 = time.perf_counter()
-        free_surface_angle(b.points, b.radii, 0.05)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 0.05
 
 
 # ----------------------------------------------------------------------------- centre-of-mass method

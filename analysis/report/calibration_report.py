@@ -145,8 +145,9 @@ def joint_markdown(rec: dict, names: dict[str, str]) -> list[str]:
     lines = [f"Aimed at {len(ms)} measurements at once. **Identified: {str(ident).lower()}** "
              f"({'one set: the 95 % region is one piece no wider than' if ident else 'the 95 % region is not one piece no wider than'} "
              f"{reg['identified_extent']:g} coded units in each free factor; the loop "
-             f"{'confirmed its mode' if rec['mode'] == 'identify' else 'traced the family along the angle'}).", ""]
-    conf = (rec.get("confirmed") or [None])[0]
+             f"{('confirmed its mode' if rec.get('confirmed') else 'replicates its mode') if rec['mode'] == 'identify' else 'traced the family along the angle'}).", ""]
+    conf = (rec.get("confirmed") or [rec.get("point")])[0]
+    what = "confirmed set" if rec.get("confirmed") else "the mode's runs so far"
     rows = []
     for m in ms:
         lab = m["observable"] + (f"@{m['preset']}" if m.get("preset") else "")
@@ -156,8 +157,10 @@ def joint_markdown(rec: dict, names: dict[str, str]) -> list[str]:
                      _f(m["se_max"], ".3g"),
                      f"{_f(got['mean'], '.4g')} +- {_f(got['se'], '.2g')} ({got['n']})" if got else "-",
                      (_f(got["mean"] - m["value"], "+.3g") + f" (band {_f(band, '.3g')})") if got else "-"])
-    lines += md_table(["observable", "measured", "SE", "tol", "se_max", "confirmed set: mean +- SE (n)",
+    lines += md_table(["observable", "measured", "SE", "tol", "se_max", f"{what}: mean +- SE (n)",
                        "offset"], rows, "lrrrrrr") + [""]
+    if conf and not rec.get("confirmed"):
+        lines += ["The mode's point: " + ", ".join(f"{n} {conf['params'][n]:.4g}" for n in free) + ".", ""]
     ext = reg["extent_coded"]
     lines += [f"95 % region ({reg['pieces']} piece(s)): " + "; ".join(
         f"{names[k]} {reg['range'][names[k]][0]:.4g}-{reg['range'][names[k]][1]:.4g} ({ext[k]:.2f} coded)"

@@ -250,7 +250,15 @@ def joint_record(study: Study, cal: JointCalibrator) -> dict:
                                 fb.name: float(fb.to_physical(post.mode[1]))},
                        "identified_extent": cal.extent_max},
             "surrogates": cal.joint.describe(list(cal.space.keys)),
-            **({"next_measurement": family_next(cal)} if cal.mode == "family" else {})}
+            **({"next_measurement": family_next(cal)} if cal.mode == "family" else {}),
+            **({"point": _point_record(study, cal)} if cal.mode == "identify" and cal.slots[0].point else {})}
+
+
+def _point_record(study: Study, cal: JointCalibrator) -> dict:
+    """The identified mode's point as it stands: its parameters and each measurement's replicated mean and SE."""
+    p = cal.slots[0].point
+    return {"params": physical(study, p), "measurements": {lab: {"mean": ps.mean, "se": ps.se, "n": ps.n}
+                                                          for lab, ps in cal.point_stats_all(p).items()}}
 
 
 def family_next(cal: JointCalibrator) -> dict:

@@ -28,7 +28,8 @@ LAB = {"dynamic_angle_deg": True, "com_angle_deg": True, "flowing_layer_depth_dp
 # lab sees (the bed turns) but rarely measures as a number
 
 
-def _repo_root(study: Study) -> Path:
+def repo_root(study: Study) -> Path:
+    """The repository holding the study (run folders in calibration records are relative to it)."""
     p = study.directory.resolve()
     for q in [p, *p.parents]:
         if (q / ".git").exists():
@@ -91,7 +92,7 @@ def spread_of(points: list[dict], numbers: list[int]) -> dict | None:
 def conditions(study: Study, sets: list[dict], numbers: list[int], base: str) -> list[dict]:
     """The operating conditions with runs of the family: the calibration's own (its confirmed sets' folders) and
     each [speeds] preset's family runs."""
-    root = _repo_root(study)
+    root = repo_root(study)
     out = [{"preset": base, "rpm": speed_of(study, base) if base in study.presets else float(study.drum["speed_rpm"]),
             "extra_runs": 0, "folders": [[root / r for r in s.get("runs", [])] for s in sets]}]
     sec = study.speeds or {}

@@ -30,6 +30,7 @@ import numpy as np
 from analysis.errors import InputError, require_counts
 from analysis.paths import LAUNCHER
 from analysis.runs.request import build_request, start_campaign
+from analysis.results.next_measurement import repo_root
 from analysis.results.evaluations import (evaluation_of_folder, finished_evaluations, finite, library_evaluations,
                                           physical)
 from analysis.runs.batch_runner import folder_states, PipelineLock, run_batch, stop_leftover_jobs
@@ -337,7 +338,7 @@ def campaign_cost(runs_dir: Path, names: list[str]) -> dict:
 def write_outputs(study: Study, cal: Calibrator, stop: str, rep: Path, runs_dir: Path, check: dict | None) -> dict:
     """report/<preset>/calibration.{json,md,png}: the record, its page and the family's map."""
     from analysis.report import calibration_report as cr
-    root = _repo_root(study)
+    root = repo_root(study)
     result = result_record(study, cal, stop, run_paths=lambda n: str((runs_dir / n).resolve().relative_to(root)),
                            check=check)
     result["cost"] = campaign_cost(runs_dir, [p["name"] for r in cal.rounds for p in r["proposals"]])
@@ -605,15 +606,6 @@ def _kept_check(rep: Path, evals: list[Evaluation]) -> dict | None:
     chk = old.get("surrogate_check")
     names = sorted(e.name for e in evals if e.ok)
     return chk if chk and sorted(r["run"] for r in chk.get("per_run", [])) == names else None
-
-
-def _repo_root(study: Study) -> Path:
-    """The repository holding the study (run folders in calibration.json are relative to it)."""
-    p = study.directory.resolve()
-    for q in [p, *p.parents]:
-        if (q / ".git").exists():
-            return q
-    return p.parent.parent
 
 
 def calibrate_command(data: str | None = None, preset: str | None = None, oracle: str | None = None,

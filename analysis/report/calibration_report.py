@@ -120,15 +120,23 @@ def family_figure(path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, angl
     if slip:
         ax.scatter([r["a"] for r in slip], [r["b"] for r in slip], marker="o", facecolor="none", edgecolor="red",
                    s=70, zorder=3, clip_on=False, label="bed slipped (flag)")
+    return _finish_map(fig, ax, path, grid_a, grid_b, labels, confirmed, 220, "confirmed sets",
+                       "Sequential calibration: the target set where the bed turns with the drum")
+
+
+def _finish_map(fig, ax, path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, labels: Sequence[str],
+                confirmed: Sequence[dict], star_size: float, star_label: str, title: str) -> Path:
+    """What both calibration maps end with: the confirmed set(s) as stars, the box, axis labels, legend and
+    title; the figure saved and closed."""
     if confirmed:
         ax.scatter([c["a"] for c in confirmed], [c["b"] for c in confirmed], marker="*", color="gold",
-                   edgecolor="k", s=220, zorder=4, clip_on=False, label="confirmed sets")
+                   edgecolor="k", s=star_size, zorder=4, clip_on=False, label=star_label)
     ax.set_xlim(grid_a.min(), grid_a.max())
     ax.set_ylim(grid_b.min(), grid_b.max())
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.legend(fontsize=7, loc="upper right", framealpha=0.85)
-    ax.set_title("Sequential calibration: the target set where the bed turns with the drum", fontsize=9)
+    ax.set_title(title, fontsize=9)
     fig.tight_layout()
     run_files.save_figure(fig, path, 120)
     plt.close(fig)
@@ -218,16 +226,5 @@ def joint_figure(path: str | Path, grid_a: np.ndarray, grid_b: np.ndarray, field
     if own:
         ax.scatter([r["a"] for r in own], [r["b"] for r in own], marker="o", color="orange", edgecolor="k", s=36,
                    zorder=3, clip_on=False, label="this study's runs")
-    if confirmed:
-        ax.scatter([c["a"] for c in confirmed], [c["b"] for c in confirmed], marker="*", color="gold",
-                   edgecolor="k", s=240, zorder=4, clip_on=False, label="confirmed set")
-    ax.set_xlim(grid_a.min(), grid_a.max())
-    ax.set_ylim(grid_b.min(), grid_b.max())
-    ax.set_xlabel(labels[0])
-    ax.set_ylabel(labels[1])
-    ax.legend(fontsize=7, loc="upper right", framealpha=0.85)
-    ax.set_title("Joint calibration: where every measurement is met at once", fontsize=9)
-    fig.tight_layout()
-    run_files.save_figure(fig, path, 120)
-    plt.close(fig)
-    return Path(path)
+    return _finish_map(fig, ax, path, grid_a, grid_b, labels, confirmed, 240, "confirmed set",
+                       "Joint calibration: where every measurement is met at once")

@@ -111,10 +111,13 @@ def test_rewriting_with_other_settings_reports_the_old_digest(tmp_path):
     assert read_preset_file(str(tmp_path), "paper", changed.digest) == changed
 
 
-def test_the_committed_runs_cover_both_studies_presets_they_are_of():
-    """Every committed run folder is of a preset its study still defines (the next test resolves each)."""
-    presets = {name: set(load_study(ROOT / "studies" / name).presets) for name in ("acerola_ccd", "glass_beads_drum")}
-    assert COMMITTED and all(p in presets[s] for s, p in COMMITTED)
+def test_the_committed_runs_cover_every_studys_presets_they_are_of():
+    """Every committed run folder is of a preset its study still defines (the next test resolves each), in every
+    study folder that has committed runs."""
+    studies = sorted({s for s, _ in COMMITTED})
+    assert {"acerola_ccd", "acerola_material_b"} <= set(studies)
+    presets = {name: set(load_study(ROOT / "studies" / name).presets) for name in studies}
+    assert all(p in presets[s] for s, p in COMMITTED)
 
 
 @pytest.mark.parametrize("study_name, preset", sorted(COMMITTED))

@@ -226,7 +226,7 @@ def make_case(study: Study, run: int, preset: str | None = None, cohesion: str =
                 principal_inertia=tuple(float(v) for v in tpl["principal_inertia"]),
                 drum_radius=0.5 * float(s["drum_diameter"]), drum_length=float(s["drum_length"]),
                 speed_rpm=float(s["speed_rpm"]), segments=int(s["drum_segments"]), k_pp=k_pp, k_pw=k_pw,
-                settings=s, lever=lever, insert_floor=float(insert_floor),
+                settings=dict(s), lever=lever, insert_floor=float(insert_floor),
                 particle_diameter=particle.diameter, particle_volume=particle.volume)
 
 

@@ -93,3 +93,11 @@ def test_a_blocked_fill_is_kept_aside_and_filled_again_from_a_higher_box(case, t
     s = runner.run_point(case, str(tmp_path), exe="/bin/true", log=lambda *a: None)
     assert floors == [-0.05, 0.25] and s["status"] == "ok"
     assert run_files.read_summary(str(tmp_path / "run27_fill_failed"))["status"] == "failed"
+
+
+def test_a_points_checkpoint_identity_is_json_with_the_resolved_settings(case, tmp_path):
+    """The identity a checkpoint stores (and a resumed point compares) is plain JSON: the case's settings are the
+    resolved preset's, copied out of its read-only mapping, so the first checkpoint of a point can be written."""
+    ident = runner.PointRun(case, str(tmp_path / "run27"), exe="/bin/true")._identity()
+    assert json.loads(json.dumps(ident)) == ident
+    assert ident["settings"]["speed_rpm"] == case.speed_rpm and ident["settings"]["n_particles"] == case.n_particles

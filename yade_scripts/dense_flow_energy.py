@@ -2,7 +2,7 @@
 clumps, D 0.05 m, 25 rpm; DrumRun builds and fills it as a CCD run does), at mu_s 0.8, mu_r 0.2, G 9 MPa, no
 cohesion, e 0.2, 0.5 and 0.8.
 
-After 0.25 s of settling and 0.5 s of rotation, a window of 0.3 s records, every 5th step: the power the turning wall
+After 0.25 s of settling and 0.5 s of rotation (--spin), a window of 0.3 s (--window) records, every 5th step: the power the turning wall
 puts into the bed, -(F.v + T.omega) summed over the facets; the rolling moment's dissipation, -M.(omega2 - omega1)
 summed over the contacts (YADE's law puts -M on body 1 and +M on body 2 and tracks no rolling energy); and, from the
 law's own trackers (calcEnergy), the normal damping, shear damping and friction. Kinetic and potential energy
@@ -80,7 +80,7 @@ def _energies(clumps, omega: float) -> dict:
     return {"kinetic": ke, "potential": pe, "rel_trans_per_clump": rel_t / n, "rel_rot_per_clump": rel_r / n}
 
 
-def run(e: float, workdir: str) -> dict:
+def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW) -> dict:
     params = dict(PARAMS, restitution=e)
     dr = drum_run.DrumRun(params, str(ROOT / "studies/acerola_ccd"), "smoke", str(Path(workdir) / f"e{e}"), SEED)
     dr.build()
@@ -89,7 +89,7 @@ def run(e: float, workdir: str) -> dict:
     law.calcEnergy = True
     O.run(max(1, int(SETTLE / O.dt)), True)
     dr.rotation.angularVelocity = dr.omega
-    O.run(max(1, int(SPIN / O.dt)), True)
+    O.run(max(1, int(spin / O.dt)), True)
     owner = {}
     for c in dr.clumps:
         for mid in O.bodies[c].shape.members.keys():
@@ -101,7 +101,7 @@ def run(e: float, workdir: str) -> dict:
     e0 = _energies(dr.clumps, dr.omega)
     O.engines = O.engines + [PyRunner(command="import yade_scripts.dense_flow_energy as d; d._tick()", iterPeriod=TICK_EVERY)]
     t_wall = time.time()
-    n = max(1, int(WINDOW / O.dt))
+    n = max(1, int(window / O.dt))
     samples = []
     for _ in range(10):
         O.run(n // 10, True)
@@ -128,8 +128,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--e", type=float, action="append", help="restitution level(s) to run (default: all three)")
+    ap.add_argument("--spin", type=float, default=SPIN, help=f"simulated s of rotation before the window (default {SPIN})")
+    ap.add_argument("--window", type=float, default=WINDOW, help=f"simulated s of the measuring window (default {WINDOW})")
     ap.add_argument("--merge", type=Path, nargs="+", help="merge these outputs (one level each) into --out, run nothing")
     args = ap.parse_args(argv)
+    for name in ("spin", "window"):
+        v = getattr(args, name)
+        if not (v > 0 and v < 60):
+            print(f"dense_flow_energy: --{name} {v!r}: must be a number of simulated seconds in (0, 60)", file=sys.stderr)
+            return 2
     if args.merge:
         parts = [json.loads(p.read_text()) for p in args.merge]
         data = dict(parts[0], rows=sorted((r for p in parts for r in p["rows"]), key=lambda r: r["e"]))
@@ -140,14 +147,14 @@ def main(argv=None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for e in args.e or E_LEVELS:
-            rows.append(run(e, tmp))
+            rows.append(run(e, tmp, args.spin, args.window))
             print(f"dense_flow_energy: e = {e}: {rows[-1]['shares_of_balance']}", flush=True)
     data = {"about": "energy budget of the smoke drum's dense flow by restitution (yade_scripts.dense_flow_energy; "
                      "docs/contact_model.md section 8.1)",
             "yade_version": str(yade.config.version),
             "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
             "machine": machine(), "params": PARAMS, "preset": "smoke", "seed": SEED,
-            "phases_s": {"settle": SETTLE, "spin_up": SPIN, "window": WINDOW}, "tick_every_steps": TICK_EVERY, "rows": rows}
+            "phases_s": {"settle": SETTLE, "spin_up": args.spin, "window": args.window}, "tick_every_steps": TICK_EVERY, "rows": rows}
     args.out.write_text(json.dumps(data, indent=1) + "\n")
     print(f"dense_flow_energy: -> {args.out}")
     return 0

@@ -32,7 +32,7 @@ help:
 	@echo "make speeds [NO_RUN=1]                     the confirmed sets at the other drum speeds ([speeds]): which tells them apart"
 	@echo "make transfer [PRESET=p] [SETS=1]          simulate the set(s) calibrated on the paper's Table 2 (EDEM)"
 	@echo "make test                                  run all tests (analysis, physics, integration)"
-	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8)"
+	@echo "make lint                                  pyflakes checks on the tree (Debian's python3-flake8, .flake8); study.toml keys in the schema"
 	@echo "make vtk RUN=runs/<preset>/runNN           ParaView files of a run's frames (replayed, not simulated)"
 	@echo "make crosscheck [POINTS=27,28] [COHESION=off]  the drum in LIGGGHTS at design points (docs/crosscheck.md)"
 	@echo "make crosscheck-table                      the cross-check table and figure from the points that exist"
@@ -71,6 +71,7 @@ test-fast: setup
 lint:
 	$(call install_missing,python3-flake8)
 	$(PYTHON) -m flake8 analysis yade_scripts tests bench studies
+	$(PYTHON) -m analysis.study.schema studies/*/study.toml
 	@media=$$(git ls-files | grep -E '\.gif$$|/inspect/[^/]+/flow\.png$$|/runs/.*/cross_section\.png$$|^docs/architecture\.png$$' || true); \
 	  if [ -n "$$media" ]; then echo "lint: derived media tracked in git (rebuilt by a command; see .gitignore):" >&2; \
 	  echo "$$media" | sed 's/^/  /' >&2; exit 1; fi

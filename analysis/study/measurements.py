@@ -14,9 +14,10 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from analysis.errors import InputError
+from analysis.study import schema
 from analysis.study.observables import observable, why_cannot_give
 
-ENTRY_KEYS = ("observable", "value", "se", "preset", "tol", "se_max")
+RECORD_ORDER = ("observable", "value", "se", "tol", "se_max", "preset")   # a parsed entry's keys, in order
 OPERATING_KEYS = ("speed_rpm",)                        # what a measurement's preset may change
 WINDOW_KEYS = ("measure_min_time", "measure_max_time")  # how long a run measures: not the model
 
@@ -43,43 +44,21 @@ class Measurement:
         return max(self.tol, 2.0 * math.sqrt(self.se ** 2 + s ** 2))
 
 
-def _positive(where: str, key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)) or not float(v) > 0:
-        raise InputError(f"{where} {key} = {v!r} must be a positive number")
-    return float(v)
-
-
 def parse_measurements(src: str, entries: Any, presets: Mapping[str, Any]) -> list[dict]:
-    """The ``[[experiment.measurement]]`` list of study.toml, validated one entry at a time (plain dicts, defaults
-    of tol and se_max left unset: they depend on [calibration]); [] when there is none."""
+    """The ``[[experiment.measurement]]`` list of study.toml, validated one entry at a time against its schema
+    (plain dicts, defaults of tol and se_max left unset: they depend on [calibration]); [] when there is none."""
     if entries is None:
         return []
     if not isinstance(entries, list) or not entries or any(not isinstance(e, dict) for e in entries):
         raise InputError(f"{src}: [[experiment.measurement]] must be a list of tables")
     out, seen = [], set()
+    ctx = schema.Ctx(preset_names=tuple(presets))
     for i, e in enumerate(entries, 1):
         where = f"{src}: [[experiment.measurement]] {i}"
-        bad = [k for k in e if k not in ENTRY_KEYS]
-        if bad:
-            raise InputError(f"{where}: unknown key '{bad[0]}' (allowed: {', '.join(ENTRY_KEYS)})")
-        for k in ("observable", "value", "se"):
-            if k not in e:
-                raise InputError(f"{where}: missing '{k}'" + (" (the measurement's own standard error, > 0)"
-                                                             if k == "se" else ""))
+        schema.check_keys(where, e, schema.MEASUREMENT_ENTRY)
         observable(e["observable"], where)
-        v = e["value"]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-            raise InputError(f"{where} value = {v!r} must be a finite number")
-        rec = {"observable": e["observable"], "value": float(v), "se": _positive(where, "se", e["se"])}
-        for k in ("tol", "se_max"):
-            if k in e:
-                rec[k] = _positive(where, k, e[k])
-        if "preset" in e:
-            p = e["preset"]
-            if not isinstance(p, str) or p not in presets:
-                raise InputError(f"{where} preset = {p!r} is not a preset of [presets] "
-                                 f"({', '.join(sorted(presets)) or 'none'})")
-            rec["preset"] = p
+        given = schema.check_table(where, e, schema.MEASUREMENT_ENTRY, ctx)
+        rec = {k: given[k] for k in RECORD_ORDER if k in given}
         key = (rec["observable"], rec.get("preset"))
         if key in seen:
             raise InputError(f"{where}: {rec['observable']}" + (f" at preset {key[1]}" if key[1] else "")

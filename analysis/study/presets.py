@@ -14,75 +14,23 @@ import os
 from typing import Any, Mapping
 
 from analysis.errors import InputError
+from analysis.study import schema
 from analysis.study.definition import RANGES, Study, check_range
 
-DEFAULTS: dict[str, object] = {
-    "template": "clump_template.json",   # file in the study folder
-    "n_particles": None,                 # default: [drum] n_particles
-    "drum_diameter": None,               # default: [drum] diameter
-    "drum_length": None,                 # default: [assumptions.drum_length] value
-    "speed_rpm": None,                   # default: [drum] speed_rpm
-    "drum_segments": 48,                 # facets around the circumference
-    "wall_friction": None,               # None = the run's static friction
-    "restitution_convention": "exact",   # 'exact' (rebound e as asked, as EDEM), 'paper' (Eqs. 4, 6 betas), 'yade'
-    "rolling_lever": "sphere",           # Eq. 7's R_i: 'sphere' = member radius (YADE); 'particle' = mean
-                                         # distance of the clump surface from its centre of mass (EDEM's R_i)
-    "rolling_model": "relative",         # 'relative': YADE's rolling spring on the relative rotation, capped at
-                                         # eta R |Fn|; 'object': Eq. 7 literally, a torque on each particle's own
-                                         # rotation, R_i per contact (contact_model.ObjectRolling)
-    "object_rolling_hold": 10,           # 'object': steps a computed torque is held (the engine's PyRunner period;
-                                         # 1 = a fresh torque every step)
-    "object_rolling_demand": 10,         # 'object': steps between recomputations of Eq. 7's demand
-                                         # mu_r sum_c R_c |Fn_c| from the contacts (the walk, the cost); a multiple
-                                         # of object_rolling_hold (= hold: recomputed with every torque)
-    "object_rolling_cap": "stop",        # 'object': 'stop' = a torque never reverses a spin within its hold (the
-                                         # corrected engine); 'none' = EDEM's constant torque as it reads: the
-                                         # full demand against the spin, a slow spin reversed at every update
-    "cohesion_model": "mindlin",         # 'mindlin': YADE's Mindlin law with includeAdhesion (DMT-like, pull-off
-                                         # 4 pi gamma_yade R*); 'jkr': the law without adhesion + the JKR engine
-                                         # (yade_scripts.jkr_cohesion, the paper's Eqs. 8-12, friction on the
-                                         # repulsive part)
-    "jkr_work": "eq12",                  # 'jkr': w = gamma ('eq12', pull-off Eq. 12's 3/2 pi gamma R*) or 2 gamma ('eq8')
-    "jkr_hysteresis": True,              # 'jkr': contact made at touch, kept to delta_c (True); or the curve on
-                                         # approach too, no loop energy (False; needs geometry at a gap)
-    "fill_rounds": 12,                   # random-addition rounds, each followed by a short settling
-    "fill_max_failures": 3000,           # consecutive rejected tries that end a round
-    "fill_settle_time": 0.08,            # s of settling between rounds
-    "dt_fraction": 0.2,                  # of the Rayleigh time (paper sec. 3.2)
-    "verlet_factor": 0.1,                # collider Verlet distance, in sphere radii
-    "sample_interval": 0.04,             # s between angle samples
-    "settle_speed": 0.01,                # m/s: settled when the rms particle speed is below this
-    "settle_min_time": 0.1,
-    "settle_max_time": 1.0,
-    "spinup_min_time": 0.5,
-    "spinup_max_time": 3.0,
-    "steady_window": 0.4,                # s, windows compared by the steady-state test
-    "steady_tol_deg": 1.0,
-    "measure_min_time": 1.0,
-    "measure_max_time": 3.0,
-    "target_se_deg": 0.3,
-    "max_speed": 3.0,                    # m/s rms: above this the run has blown up
-    "max_overlap_fraction": 0.25,        # of the sphere radius
-    "slip_ratio": 0.5,                   # wall-layer rotation below this fraction of the drum's = slip
-}
+LIKE = "like"   # a preset's base preset: its keys are the base's, resolved in turn, updated with the preset's own
+
+# every key a preset takes and its default (the schema, analysis.study.schema.PRESET_KEYS, documents each)
+DEFAULTS: dict[str, object] = {k: spec.default for k, spec in schema.PRESET_KEYS.keys.items() if k != LIKE}
 # Keys of the settings of the single rolling interval: no longer given in study.toml, but still written into the
-# resolved settings, derived from the two intervals above, so that a run recorded with them compares key by key
+# resolved settings, derived from object_rolling_hold and object_rolling_demand, so that a run recorded with them compares key by key
 # (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
 # object_rolling_demand_every = None when the demand is recomputed with every torque (demand = hold), else the demand.
 RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}
-LIKE = "like"   # a preset's base preset: its keys are the base's, resolved in turn, updated with the preset's own
 
 
 def recorded_rolling_keys(hold: int, demand: int) -> dict:
     """The single-interval record of the engine's intervals (RENAMED): what a run made before the two holds."""
     return {"object_rolling_every": hold, "object_rolling_demand_every": None if demand == hold else demand}
-
-
-POSITIVE = ("fill_rounds", "fill_max_failures", "fill_settle_time", "n_particles", "drum_diameter", "drum_length", "speed_rpm", "drum_segments", "dt_fraction",
-            "sample_interval", "settle_speed", "settle_max_time", "spinup_max_time", "steady_window",
-            "steady_tol_deg", "measure_min_time", "measure_max_time", "target_se_deg", "max_speed",
-            "max_overlap_fraction")
-INTEGER = ("n_particles", "drum_segments", "fill_rounds", "fill_max_failures")
 
 
 def preset_keys(presets: Mapping[str, Mapping[str, Any]], name: str, where: Any) -> dict:
@@ -109,10 +57,7 @@ def preset_keys(presets: Mapping[str, Mapping[str, Any]], name: str, where: Any)
             raise InputError(f"{where}: [presets.{n}]: '{renamed[0]}' is now '{RENAMED[renamed[0]]}' "
                              f"(object_rolling_hold: steps a torque is held; object_rolling_demand: steps between "
                              f"recomputations of the demand)")
-        unknown = [k for k in own if k not in DEFAULTS]
-        if unknown:
-            raise InputError(f"{where}: [presets.{n}]: unknown key '{unknown[0]}' "
-                             f"(allowed: {LIKE}, {', '.join(DEFAULTS)})")
+        schema.check_keys(f"{where}: [presets.{n}]", own, schema.PRESET_KEYS)
         keys.update(own)
     return keys
 
@@ -129,31 +74,7 @@ def preset_settings(study: Study, name: str) -> dict:
             s[key] = default
     if s["drum_length"] is None:
         s["drum_length"] = float(study.assumptions.get("drum_length", {}).get("value", study.drum["diameter"]))
-    for k in POSITIVE:
-        v = s[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise InputError(f"{src}: {k} = {v!r} must be a number > 0")
-    for k in INTEGER:
-        if not isinstance(s[k], int) or isinstance(s[k], bool):
-            raise InputError(f"{src}: {k} = {s[k]!r} must be an integer >= 1")
-    for k in ("settle_min_time", "spinup_min_time"):
-        v = s[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise InputError(f"{src}: {k} = {v!r} must be a number >= 0")
-    v = s["slip_ratio"]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
-        raise InputError(f"{src}: slip_ratio = {v!r} outside the allowed range [0, 1]")
-    if not isinstance(s["template"], str) or not s["template"]:
-        raise InputError(f"{src}: template = {s['template']!r} must be a file name in the study folder")
-    if s["dt_fraction"] > 0.5:
-        raise InputError(f"{src}: dt_fraction = {s['dt_fraction']!r} above 0.5 of the Rayleigh time is unstable")
-    if s["rolling_lever"] not in ("sphere", "particle"):
-        raise InputError(f"{src}: rolling_lever = {s['rolling_lever']!r} (allowed: 'sphere', 'particle')")
-    if s["rolling_model"] not in ("relative", "object"):
-        raise InputError(f"{src}: rolling_model = {s['rolling_model']!r} (allowed: 'relative', 'object')")
-    for k in ("object_rolling_hold", "object_rolling_demand"):
-        if isinstance(s[k], bool) or not isinstance(s[k], int) or s[k] < 1:
-            raise InputError(f"{src}: {k} = {s[k]!r} must be an integer >= 1")
+    s = schema.check_values(src, s, schema.PRESET_KEYS)
     if s["object_rolling_demand"] % s["object_rolling_hold"]:
         raise InputError(f"{src}: object_rolling_demand = {s['object_rolling_demand']!r} must be a multiple of "
                          f"object_rolling_hold = {s['object_rolling_hold']!r} (the demand is recomputed when a "
@@ -161,27 +82,11 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
-    if s["object_rolling_cap"] not in ("stop", "none"):
-        raise InputError(f"{src}: object_rolling_cap = {s['object_rolling_cap']!r} (allowed: 'stop', 'none')")
-    if s["cohesion_model"] not in ("mindlin", "jkr"):
-        raise InputError(f"{src}: cohesion_model = {s['cohesion_model']!r} (allowed: 'mindlin', 'jkr')")
-    if s["jkr_work"] not in ("eq12", "eq8"):
-        raise InputError(f"{src}: jkr_work = {s['jkr_work']!r} (allowed: 'eq12', 'eq8')")
-    if not isinstance(s["jkr_hysteresis"], bool):
-        raise InputError(f"{src}: jkr_hysteresis = {s['jkr_hysteresis']!r} must be true or false")
-    if s["restitution_convention"] not in ("exact", "paper", "yade"):
-        raise InputError(f"{src}: restitution_convention = {s['restitution_convention']!r} (allowed: 'exact', 'paper', 'yade')")
-    if s["wall_friction"] is not None:
-        check_range(f"{src}: wall_friction", "static_friction", s["wall_friction"])
     for a, b in (("settle_min_time", "settle_max_time"), ("spinup_min_time", "spinup_max_time"),
                  ("measure_min_time", "measure_max_time")):
         if s[a] > s[b]:
             raise InputError(f"{src}: {a} {s[a]!r} > {b} {s[b]!r} (need {a} <= {b})")
     check_drum_fits(src, s, load_template(os.path.join(study.directory, s["template"])))
-    s["n_particles"] = int(s["n_particles"])
-    s["drum_segments"] = int(s["drum_segments"])
-    s["fill_rounds"] = int(s["fill_rounds"])
-    s["fill_max_failures"] = int(s["fill_max_failures"])
     s.update(recorded_rolling_keys(s["object_rolling_hold"], s["object_rolling_demand"]))
     return s
 

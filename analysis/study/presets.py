@@ -21,8 +21,8 @@ LIKE = "like"   # a preset's base preset: its keys are the base's, resolved in t
 
 # every key a preset takes and its default (the schema, analysis.study.schema.PRESET_KEYS, documents each)
 DEFAULTS: dict[str, object] = {k: spec.default for k, spec in schema.PRESET_KEYS.keys.items() if k != LIKE}
-# Keys of the settings of the single rolling interval: no longer given in study.toml, but still written into the
-# resolved settings, derived from object_rolling_hold and object_rolling_demand, so that a run recorded with them compares key by key
+# Keys of the single rolling interval, which study.toml does not take: written into the resolved settings,
+# derived from object_rolling_hold and object_rolling_demand, so that a run recorded with them compares key by key
 # (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
 # object_rolling_demand_every = None when the demand is recomputed with every torque (demand = hold), else the demand.
 RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}

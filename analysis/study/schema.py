@@ -402,8 +402,8 @@ SCREEN = Section({   # the loop's screening of candidate model variants at decis
 SPEEDS = Section({   # make speeds: the calibration's confirmed family at other drum speeds
     "base": key(PRESET_NAME, default=None),   # the preset whose calibration's confirmed sets are run
     # presets that differ from it in their drum speed (speed_rpm)
-    "presets": key(Rule(lambda v, c: isinstance(v, list) and 1 <= len(v) <= 3 and len(set(v)) == len(v)
-                        and all(isinstance(p, str) and p in c.preset_names for p in v),
+    "presets": key(Rule(lambda v, c: isinstance(v, list) and 1 <= len(v) <= 3
+                        and all(isinstance(p, str) and p in c.preset_names for p in v) and len(set(v)) == len(v),
                         "must be a list of 1 to 3 distinct presets of the study ({c.presets})"), default=None),
     "replicates": key(integer(1, 6), default=1),   # runs of each set at each speed (own seeds)
 })

@@ -239,10 +239,11 @@ def load_study(path: str | Path) -> Study:
     names = [f.name for f in factors]
     if len(set(names)) != len(names):
         raise InputError(f"{src}: [factors]: duplicate parameter name in {names}")
+    if data.get("fixed") is not None:   # a factor given a [fixed] value too, before the value's own checks
+        also = [k for k in check_keys(f"{src}: [fixed]", data["fixed"], schema.FIXED_SECTION) if k in names]
+        if also:
+            raise InputError(f"{src}: [fixed] {also[0]} is also a factor: give it one place")
     _, fixed = _optional(src, "fixed", data.get("fixed"), Ctx())
-    also = [k for k in fixed if k in names]
-    if also:
-        raise InputError(f"{src}: [fixed] {also[0]} is also a factor: give it one place")
     missing = [n for n in FACTOR_PARAMETERS if n not in names and n not in fixed]
     if missing:
         raise InputError(f"{src}: [factors]: no factor for parameter '{missing[0]}' and no [fixed] value "

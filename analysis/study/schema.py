@@ -51,11 +51,13 @@ class Ctx:
 @dataclass(frozen=True)
 class Rule:
     """``test(value, ctx)`` must hold, else the error gives ``reason``; ``form`` rewords it for this rule alone;
-    ``each``: the test is ``inner``, applied to each item of a list (the key shown as ``key[i]``)."""
+    ``each``: the test is ``inner``, applied to each item of a list (the key shown as ``key[i]``); ``then``: the
+    value, once it passes, as the rules after it test and show it (e.g. float: an integer shown as 0.0)."""
     test: Callable[[Any, Ctx], bool]
     reason: str = ""
     form: str | None = None
     inner: "Rule | None" = None
+    then: Callable[[Any], Any] | None = None
 
 
 def rule(test: Callable[[Any], bool], reason: str, form: str | None = None) -> Rule:
@@ -137,6 +139,7 @@ def physical(name: str) -> Rule:
 
 
 FINITE = rule(is_finite, "is not a finite number")
+FINITE_FLOAT = Rule(FINITE.test, FINITE.reason, then=float)   # a finite number, passed on as a float (0 shown 0.0)
 INT = rule(is_int, "is not an integer")
 STRING = rule(lambda v: isinstance(v, str), "is not a string")
 TEXT = rule(is_text, "must be a non-empty string")
@@ -239,6 +242,8 @@ def check_value(where: str, name: str, value: Any, spec: Key, style: Style, ctx:
             r, name, value = bad
             raise InputError((r.form or style.value).format(where=where, key=name, value=value,
                                                             reason=r.reason.format(c=ctx)))
+        if r.then is not None:
+            value = r.then(value)
     return spec.cast(value) if spec.cast else value
 
 
@@ -352,7 +357,7 @@ PAPER = Section({   # what the source paper says of its own analysis (no claim w
     "star_note": key(rule(lambda v: isinstance(v, str), "must be a string"), default=""),      # its * runs
     "surface": key(default=None, sub=PAPER_SURFACE),
 })
-FIXED_SECTION = Section({name: key(FINITE, physical(name), cast=float) for name in FACTOR_PARAMETERS}, FIXED)
+FIXED_SECTION = Section({name: key(FINITE_FLOAT, physical(name)) for name in FACTOR_PARAMETERS}, FIXED)
 CALIBRATION = Section({   # make calibrate: the sequential calibration
     # the two factor keys the family is traced in; the others stay at the design centre
     "free": key(Rule(lambda v, c: isinstance(v, list) and len(v) == 2 and len(set(v)) == 2
@@ -430,7 +435,8 @@ STEPS = rule(lambda v: is_int(v) and v >= 1, "must be an integer >= 1")
 NON_NEGATIVE = rule(lambda v: is_finite(v) and v >= 0, "must be a number >= 0")
 PRESET_KEYS = Section({   # one drum run's settings: [presets.NAME] (analysis.study.presets)
     "like": key(),   # the preset's base: its keys are the base's, resolved in turn, updated with the preset's own
-    "template": key(TEXT, default="clump_template.json"),   # file in the study folder
+    "template": key(rule(lambda v: isinstance(v, str) and bool(v), "must be a file name in the study folder"),
+                    default="clump_template.json"),   # file in the study folder
     "n_particles": key(POSITIVE_SETTING, COUNT, default=None, cast=int),   # default: [drum] n_particles
     "drum_diameter": key(POSITIVE_SETTING, default=None),   # default: [drum] diameter
     "drum_length": key(POSITIVE_SETTING, default=None),     # default: [assumptions.drum_length] value

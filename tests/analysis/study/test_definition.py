@@ -188,3 +188,16 @@ def test_paper_surface_and_fixed_parameters_are_validated(tmp_path):
         load_study(write(tmp_path, TOML + "\n[fixed]\nrestitution = 0.5\n"))
     with pytest.raises(InputError, match="outside the allowed range"):
         load_study(write(tmp_path, four + "\n[fixed]\ninterface_energy = -1.0\n"))
+
+
+def test_fixed_value_shown_as_the_number_it_is_and_a_factor_refused_before_its_value(tmp_path):
+    """[fixed] shows an integer given as the float it becomes; a factor given a [fixed] value is refused as such,
+    whatever the value."""
+    start, end = TOML.index("[factors.x5]"), TOML.index("[design]")
+    four = TOML[:start] + TOML[end:]
+    four = four[:four.index("[paper]")] + four[four.index("[calibration]"):]
+    with pytest.raises(InputError, match=r"\[fixed\] interface_energy: -1\.0 outside the allowed range \[0, inf\)"):
+        load_study(write(tmp_path, four + "\n[fixed]\ninterface_energy = -1\n"))
+    with pytest.raises(InputError, match=r"\[fixed\] restitution is also a factor: give it one place"):
+        load_study(write(tmp_path, TOML + "\n[fixed]\nrestitution = 5\n"))
+

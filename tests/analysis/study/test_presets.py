@@ -154,3 +154,9 @@ def test_a_preset_key_overrides_its_base_and_the_base_keeps_its_own(tmp_path):
     s = preset_settings(study, "bad")
     assert (s["speed_rpm"], s["wall_friction"], s["spinup_max_time"], s["rolling_model"]) == (25.0, 0.8, 5.0, "object")
     assert preset_settings(study, "paper_eq7_10rpm")["speed_rpm"] == 10.0
+
+
+def test_template_not_a_file_name_is_refused_as_such(tmp_path):
+    with pytest.raises(InputError, match="template = '' must be a file name in the study folder"):
+        preset_settings(_study_with(tmp_path, 'template = ""'), "bad")
+

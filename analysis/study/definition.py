@@ -166,7 +166,11 @@ def _speeds_rpm(where: str, src: str, out: dict, presets: dict, drum_rpm: float)
     """Each [speeds] preset sets a speed_rpm other than the base's (the base's speed again would measure nothing
     new)."""
     from analysis.study.presets import preset_keys   # the presets' like chains, resolved where presets are
-    base_rpm = float(preset_keys(presets, out["base"], src).get("speed_rpm", drum_rpm))
+    base_rpm = preset_keys(presets, out["base"], src).get("speed_rpm", drum_rpm)
+    if not schema.is_number(base_rpm):   # not a speed to compare with: the base preset's own error
+        schema.check_value(f"{src}: [presets.{out['base']}]", "speed_rpm", base_rpm,
+                           schema.PRESET_KEYS.keys["speed_rpm"], schema.PRESET)
+    base_rpm = float(base_rpm)
     for p in out["presets"]:
         rpm = preset_keys(presets, p, src).get("speed_rpm")
         if not schema.is_number(rpm) or float(rpm) == base_rpm:
@@ -186,7 +190,8 @@ def _crosscheck(where: str, table: Any, ctx: Ctx, design: dict) -> dict[str, Any
     out["axial_pairs"] = pairs
     out["factorial_notes"] = schema.entries(where, "factorial_notes", out["factorial_notes"], schema.FACTORIAL_NOTE,
                                             ctx)
-    if not isinstance(out["common"], list) or any(p not in out["yade"] for p in out["common"]):
+    if not isinstance(out["common"], list) or any(not isinstance(p, str) or p not in out["yade"]
+                                                  for p in out["common"]):
         raise InputError(f"{where} common = {out['common']!r} must be a list of the presets in [crosscheck.yade]")
     out["common"] = list(out["common"])
     return out

@@ -73,7 +73,8 @@ def preset_settings(study: Study, name: str) -> dict:
         if s[key] is None:
             s[key] = default
     if s["drum_length"] is None:
-        s["drum_length"] = float(study.assumptions.get("drum_length", {}).get("value", study.drum["diameter"]))
+        v = study.assumptions.get("drum_length", {}).get("value", study.drum["diameter"])
+        s["drum_length"] = float(v) if schema.is_number(v) else v   # not a number: refused below, by its key
     s = schema.check_values(src, s, schema.PRESET_KEYS)
     if s["object_rolling_demand"] % s["object_rolling_hold"]:
         raise InputError(f"{src}: object_rolling_demand = {s['object_rolling_demand']!r} must be a multiple of "

@@ -360,8 +360,8 @@ PAPER = Section({   # what the source paper says of its own analysis (no claim w
 FIXED_SECTION = Section({name: key(FINITE_FLOAT, physical(name)) for name in FACTOR_PARAMETERS}, FIXED)
 CALIBRATION = Section({   # make calibrate: the sequential calibration
     # the two factor keys the family is traced in; the others stay at the design centre
-    "free": key(Rule(lambda v, c: isinstance(v, list) and len(v) == 2 and len(set(v)) == 2
-                     and all(f in c.factor_keys for f in v), "must be two different factor keys of {c.factors}"),
+    "free": key(Rule(lambda v, c: isinstance(v, list) and len(v) == 2 and all(f in c.factor_keys for f in v)
+                     and len(set(v)) == 2, "must be two different factor keys of {c.factors}"),
                 default=None),
     "tol_deg": key(number("(0, 90)"), default=0.5, cast=float),  # a confirmed set's mean within this of the angle
     "se_max_deg": key(number("(0, 90)"), default=0.4, cast=float),   # ... with a standard error at most this
@@ -476,7 +476,7 @@ PRESET_KEYS = Section({   # one drum run's settings: [presets.NAME] (analysis.st
     # of the Rayleigh time (paper sec. 3.2)
     "dt_fraction": key(POSITIVE_SETTING, rule(lambda v: v <= 0.5, "above 0.5 of the Rayleigh time is unstable"),
                        default=0.2),
-    "verlet_factor": key(default=0.1),                    # collider Verlet distance, in sphere radii
+    "verlet_factor": key(rule(is_finite, "must be a finite number"), default=0.1),   # collider Verlet distance, r
     "sample_interval": key(POSITIVE_SETTING, default=0.04),   # s between angle samples
     "settle_speed": key(POSITIVE_SETTING, default=0.01),  # m/s: settled when the rms particle speed is below this
     "settle_min_time": key(NON_NEGATIVE, default=0.1),

@@ -201,3 +201,15 @@ def test_fixed_value_shown_as_the_number_it_is_and_a_factor_refused_before_its_v
     with pytest.raises(InputError, match=r"\[fixed\] restitution is also a factor: give it one place"):
         load_study(write(tmp_path, TOML + "\n[fixed]\nrestitution = 5\n"))
 
+
+@pytest.mark.parametrize("old,new,msg", [
+    ('free = ["x3", "x4"]', 'free = [["x3"], "x4"]',
+     "[calibration] free = [['x3'], 'x4'] must be two different factor keys of x1, x2, x3, x4, x5"),
+    ('common = ["paper", "paper_eq7"]', 'common = [["paper"]]',
+     "[crosscheck] common = [['paper']] must be a list of the presets in [crosscheck.yade]"),
+])
+def test_a_list_where_a_name_goes_is_one_line_not_a_traceback(tmp_path, old, new, msg):
+    assert old in TOML, old
+    with pytest.raises(InputError, match=re.escape(msg)) as e:
+        load_study(write(tmp_path, TOML.replace(old, new, 1)))
+    assert "\n" not in str(e.value)

@@ -156,7 +156,39 @@ def test_a_preset_key_overrides_its_base_and_the_base_keeps_its_own(tmp_path):
     assert preset_settings(study, "paper_eq7_10rpm")["speed_rpm"] == 10.0
 
 
+@pytest.mark.parametrize("value, msg", [('"long"', "drum_length = 'long' must be a number > 0"),
+                                        ("[0.1]", r"drum_length = \[0.1\] must be a number > 0"),
+                                        ("-0.1", "drum_length = -0.1 must be a number > 0")])
+def test_an_assumed_drum_length_not_a_length_is_one_line(tmp_path, value, msg):
+    """[assumptions.drum_length] value, the presets' default drum length, refused by its key when not a length."""
+    d = tmp_path / "s"
+    shutil.copytree(STUDY, d, ignore=shutil.ignore_patterns("runs", "results", "report"))
+    toml = (d / "study.toml").read_text()
+    old = "[assumptions.drum_length]\nvalue = 0.1\n"
+    assert old in toml
+    (d / "study.toml").write_text(toml.replace(old, f"[assumptions.drum_length]\nvalue = {value}\n"))
+    with pytest.raises(InputError, match=msg) as e:
+        preset_settings(load_study(d), "paper")
+    assert "\n" not in str(e.value)
+
+
 def test_template_not_a_file_name_is_refused_as_such(tmp_path):
     with pytest.raises(InputError, match="template = '' must be a file name in the study folder"):
         preset_settings(_study_with(tmp_path, 'template = ""'), "bad")
 
+
+def test_speeds_base_speed_not_a_number_is_the_base_presets_one_line(tmp_path):
+    """[speeds] compares its presets' speeds with the base's: a base speed_rpm that is not a number is refused as
+    the base preset would refuse it, not a traceback."""
+    d = tmp_path / "s"
+    shutil.copytree(STUDY, d, ignore=shutil.ignore_patterns("runs", "results", "report"))
+    toml = (d / "study.toml").read_text()
+    head = toml.index("\n", toml.index("\n[presets.paper_eq7]") + 1) + 1   # after the base preset's header line
+    (d / "study.toml").write_text(toml[:head] + 'speed_rpm = "fast"\n' + toml[head:])
+    with pytest.raises(InputError, match=r"\[presets.paper_eq7\]: speed_rpm = 'fast' must be a number > 0$"):
+        load_study(d)
+
+
+def test_verlet_factor_not_a_finite_number_is_refused(tmp_path):
+    with pytest.raises(InputError, match="verlet_factor = inf must be a finite number"):
+        preset_settings(_study_with(tmp_path, "verlet_factor = inf"), "bad")

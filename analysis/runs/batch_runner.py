@@ -17,8 +17,6 @@ the runner are stopped by the next runner (:func:`stop_leftover_jobs`) before it
 """
 from __future__ import annotations
 
-import ctypes
-import fcntl
 import json
 import os
 import signal
@@ -31,6 +29,7 @@ from typing import Callable
 from analysis.errors import InputError
 from analysis.paths import BATCH, DRUM, LAUNCHER, ROOT
 from analysis.study import run_check, run_files
+from analysis.study.processes import die_with_parent, try_lock, unlock
 from analysis.study.jobtable import read_jobtable, write_jobtable
 
 OURS = (BATCH, LAUNCHER, DRUM)      # what the runner starts: yade-batch, the launcher, the drum script
@@ -135,29 +134,16 @@ class PipelineLock:
     def __init__(self, runs_dir: str):
         os.makedirs(runs_dir, exist_ok=True)
         self.path = os.path.join(runs_dir, ".pipeline.lock")
-        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        self.fd: int | None = None
 
     def __enter__(self):
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise InputError(f"{self.path}: another 'make ccd' or 'make confirm' is running on this study and preset") from None
+        self.fd = try_lock(self.path)
+        if self.fd is None:
+            raise InputError(f"{self.path}: another 'make ccd' or 'make confirm' is running on this study and preset")
         return self
 
     def __exit__(self, *exc):
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        os.close(self.fd)
-
-
-PR_SET_PDEATHSIG = 1
-
-
-def _prctl_pdeathsig(sig: int) -> None:
-    """Ask Linux to send ``sig`` to this process when its parent dies (0 clears it)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
+        unlock(self.fd)
 
 
 def group_members(pgid: int) -> list[int]:
@@ -250,12 +236,12 @@ def run_batch(runs_dir: str, table_name: str, rows: list[dict], track: Callable[
 
     def child_setup() -> None:               # in the child, before exec: own group, dies with us
         os.setsid()
-        _prctl_pdeathsig(signal.SIGKILL)
+        die_with_parent(signal.SIGKILL)
 
     t0 = time.time()
     done0 = sum(s.status == "done" for s in track())
     ppid = os.getppid()
-    _prctl_pdeathsig(signal.SIGTERM)         # `make` killed -> we get SIGTERM -> handler below
+    die_with_parent(signal.SIGTERM)         # `make` killed -> we get SIGTERM -> handler below
     proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, cwd=os.getcwd(), preexec_fn=child_setup)
     pgid = proc.pid
@@ -295,7 +281,7 @@ def run_batch(runs_dir: str, table_name: str, rows: list[dict], track: Callable[
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)
-        _prctl_pdeathsig(0)
+        die_with_parent(0)
         try:
             os.unlink(pgid_file)
         except OSError:

@@ -13,7 +13,8 @@ small) -> spin-up (drum at 25 rpm until the angle's running mean is steady) -> m
 the angle every ``sample_interval`` until its standard error is below ``target_se_deg``; a table column
 ``measure_time`` > 0 fixes the measuring phase's length instead, as ``make confirm MEASURE=s`` writes).
 Output, in ``<out>`` (written in ``<out>.partial`` and renamed when complete): summary.json,
-timeseries.csv, snapshot.csv.gz, cross_section.png, progress.json (while running).
+timeseries.csv, frames.npz, snapshot.csv.gz, progress.json (while running); the report draws the
+cross_section.png from the snapshot (analysis.report.runs_figures.cross_section_png).
 Checkpoints: every DRUM_CHECKPOINT_S wall seconds (default 600) the scene and the run's state go to
 ``<out>.partial/checkpoint*``; the same job started again after a crash or a kill resumes from there.
 """

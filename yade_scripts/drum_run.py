@@ -4,10 +4,8 @@ See yade_scripts/drum.py for the entry point and README for the model. SI units;
 """
 from __future__ import annotations
 
-import fcntl
 import math
 import os
-import platform
 import socket
 import sys
 import time
@@ -15,20 +13,20 @@ import time
 import numpy as np
 from yade import InteractionLoop, O, PyRunner
 
-from analysis.model import angle as angle_mod
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
 from analysis.model.clump_shape import mean_surface_lever
 from analysis.model import jkr
 from analysis.model.contact_params import effective_modulus, rayleigh_time, young_from_shear
 from analysis.errors import InputError
-from analysis.model.flow_field import flow_summary, particle_of_study
+from analysis.model.flow_field import particle_of_study
 from analysis.model.packing import place_particles
 from analysis.study.presets import load_template, run_folder, validate_params, with_measure_time
 from analysis.study.request import Preset, read_preset_file, resolve_preset
-from analysis.model import run_stats
+from analysis.model import run_record, run_stats
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
+from analysis.study.processes import try_lock
 from yade_scripts import checkpoint, contact_model, jkr_cohesion, scene
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
@@ -38,29 +36,6 @@ PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_frict
 def yade_version() -> str:
     import yade.config
     return str(yade.config.version)
-
-
-def _clump_frame(cids: list[int]) -> dict:
-    """The clumps' poses and velocities as analysis.study.frames stores them: quaternions (w, x, y, z)."""
-    states = [O.bodies[i].state for i in cids]
-    return {"pos": np.array([s.pos for s in states]), "vel": np.array([s.vel for s in states]),
-            "quat": np.array([(q[3], q[0], q[1], q[2]) for q in (s.ori for s in states)]),
-            "angvel": np.array([s.angVel for s in states])}
-
-
-def _member_offsets(cids: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Member centres in each clump's body frame (n, m, 3) [m] and radii (n, m), in ``shape.members`` order."""
-    offsets, radii = [], []
-    for c in cids:
-        members = O.bodies[c].shape.members
-        offsets.append([tuple(members[k][0]) for k in members.keys()])
-        radii.append([O.bodies[k].shape.radius for k in members.keys()])
-    return np.array(offsets, dtype=float), np.array(radii, dtype=float)
-
-
-def _sphere_positions(member_ids: np.ndarray) -> np.ndarray:
-    """Centres [m] of the clumps' member spheres, (n, 3)."""
-    return np.array([O.bodies[int(i)].state.pos for i in member_ids])
 
 
 class DrumRun:
@@ -91,6 +66,7 @@ class DrumRun:
         # set by build() or resume(): the geometry (SI), the scene's body ids and the sampling interval
         self.template: dict = {}
         self.radius = self.drum_r = self.drum_l = self.omega = self.mass = self.rayleigh = float("nan")
+        self.drum: run_record.Drum | None = None
         self.rolling_lever_factor = 1.0
         self.facets: list[int] = []
         self.clumps: list[int] = []
@@ -99,7 +75,7 @@ class DrumRun:
         self.pmat = -1
         self.rotation = None
         self.sample_steps = 1
-        self.last_surface = None            # (sphere centres, radii, fit) of the last readable sample
+        self.last_spheres = None            # (sphere centres, radii) of the last sample whose surface was read
 
     # ------------------------------------------------------------------ build
     def _setup(self) -> np.ndarray:
@@ -115,6 +91,7 @@ class DrumRun:
         self.mass = float(tpl["mass"])
         self.rayleigh = rayleigh_time(self.radius, self.study.material["real_density"], p["shear_modulus"],
                                       p["poisson_ratio"])
+        self.drum = run_record.Drum(self.drum_r, self.drum_l, self.radius, self.mass, self.omega)
         # Eq. 7's lever: YADE caps the rolling moment at eta * Rmean * |Fn| with Rmean the member radius;
         # 'particle' scales eta by the clump's mean surface distance from its centre of mass / r (EDEM's R_i)
         self.rolling_lever_factor = 1.0
@@ -191,7 +168,7 @@ class DrumRun:
         for rnd in range(pr["fill_rounds"]):
             obstacles, z_min = None, None
             if self.clumps:
-                pts = _sphere_positions(self.members)
+                pts = scene.sphere_positions(self.members)
                 obstacles = np.column_stack([pts, self.member_radii])
                 z_min = float(np.percentile(pts[:, 2], 95))
             placed = place_particles(template, n - len(self.clumps), self.drum_r, self.drum_l,
@@ -238,13 +215,8 @@ class DrumRun:
         self.t_wall0 = time.time() - wall_s
         self.state.resumed = list(self.state.resumed) + [{"iter": O.iter, "time": O.time, "phase": self.state.phase,
                                                           "checkpoint_date": info.get("date"),
-                                                          "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]
-        ts = os.path.join(self.work, "timeseries.csv")
-        if os.path.exists(ts):
-            os.remove(ts)
-        for row in self.state.rows:
-            run_files.append_timeseries(self.work, row)
-        frames_mod.drop_frames_after(self.work, O.iter)
+                                                          "date": run_record.now()}]
+        run_record.rewind(self.work, self.state.rows, O.iter)
         jkr_cohesion.reset_engines()        # the JKR engine's contact states rebind from the loaded scene
         if self.preset["rolling_model"] == "object":   # the engine from the settings; held torques are not saved
             contact_model.install_engine(self.preset, self._object_mu_r())
@@ -270,47 +242,26 @@ class DrumRun:
 
     # ------------------------------------------------------------------ measure
     def sample(self, phase: str) -> dict:
-        frame = _clump_frame(self.clumps)
-        pos, vel = frame["pos"], frame["vel"]
-        row = {"time": O.time, "phase": phase, "iter": O.iter}
+        """Write the frame and measure the sample (analysis.model.run_record); the row, kept unless the
+        positions or velocities were not finite."""
+        frame = scene.clump_frame(self.clumps)
         q = O.bodies[self.facets[0]].state.ori
         frames_mod.write_frame(self.work, O.iter, O.time, phase, (q[3], q[0], q[1], q[2]), **frame)
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
-            self._fail("non-finite positions or velocities")
-            return row
-        rho_ax = np.hypot(pos[:, 0], pos[:, 2])
-        out = (rho_ax > self.drum_r + 0.5 * self.radius) | (np.abs(pos[:, 1]) > 0.5 * self.drum_l + 0.5 * self.radius)
-        ke = 0.5 * self.mass * float(np.sum(vel ** 2))      # translational kinetic energy of the clumps [J]
-        row.update(kinetic_energy=ke, n_outside=int(out.sum()))
-        if out.any():
-            self._fail(f"{int(out.sum())} particles left the drum")
-        if ke / len(self.clumps) > 0.5 * self.mass * self.preset["max_speed"] ** 2:
-            self._fail(f"kinetic energy blow-up (mean speed above {self.preset['max_speed']} m/s)")
-        # bed rotation: angular speed about +y of the particles near the wall, against the drum's
-        near_wall = rho_ax > self.drum_r - 2.5 * self.radius
-        w = (vel[:, 0] * pos[:, 2] - vel[:, 2] * pos[:, 0]) / np.maximum(rho_ax ** 2, 1e-12)
-        row["wall_rotation_ratio"] = float(np.mean(w[near_wall]) / self.omega) if near_wall.any() and self.omega else float("nan")
-        if phase != "settle":
-            pts, rad = _sphere_positions(self.members), self.member_radii
-            try:
-                fs = angle_mod.free_surface_angle(pts, rad, self.drum_r, axis="y")
-                cm = angle_mod.com_angle(pts, rad, axis="y")
-                row.update(angle_deg=fs["angle_signed_deg"], com_angle_deg=cm["com_signed_deg"],
-                           surface_rms_m=fs["residual_rms_m"])
-                self.last_surface = (pts, rad, fs)
-            except Exception as exc:  # a bed the method cannot read is a result, not a crash
-                row.update(angle_deg=float("nan"), com_angle_deg=float("nan"))
-                self.state.flags.append(f"angle not measurable at t={O.time:.2f}: {exc}")
-        row["max_overlap_frac"] = self._max_overlap()
-        if row["max_overlap_frac"] > self.preset["max_overlap_fraction"]:
-            self._fail(f"overlap {row['max_overlap_frac']:.2f} r exceeds {self.preset['max_overlap_fraction']} r")
-        self.state.rows.append(row)
-        run_files.append_timeseries(self.work, row)
-        return row
+        s = run_record.measure_sample(self.drum, self.preset, phase, O.time, O.iter, frame["pos"], frame["vel"],
+                                      lambda: (scene.sphere_positions(self.members), self.member_radii),
+                                      self._max_overlap)
+        if s.failures:
+            self._fail(run_record.failure_text(s.failures, O.time))
+        self.state.flags += s.flags
+        if s.spheres is not None:
+            self.last_spheres = s.spheres
+        if s.finite:
+            self.state.rows.append(s.row)
+            run_files.append_timeseries(self.work, s.row)
+        return s.row
 
     def _fail(self, reason: str) -> None:
-        """Record a failure reason at this sample (several reasons are joined, none is lost)."""
-        reason = f"{reason} at t={O.time:.3f} s"
+        """Record a failure (several are joined, none is lost)."""
         self.state.failure = reason if self.state.failure is None else f"{self.state.failure}; {reason}"
 
     def _max_overlap(self) -> float:
@@ -341,67 +292,40 @@ class DrumRun:
         return row
 
     # ------------------------------------------------------------------ phases
+    def _run_phase(self, phase: str, target_time: float) -> run_record.PhaseEnd | None:
+        """Sample ``phase`` (started by :meth:`_enter`) until it ends by its rule (run_record.phase_end; its
+        flag recorded) or the run fails (None). ``target_time``: the latest end of the run [s], for progress."""
+        t0 = self._enter(phase)
+        ke_limit = run_stats.settle_energy_limit(self.mass, len(self.clumps), self.preset)
+        while self.state.failure is None:
+            row = self.run_chunk(phase, target_time)
+            end = run_record.phase_end(phase, row, self.state.rows, O.time, O.time - t0, ke_limit, self.preset)
+            if end is not None:
+                if end.flag:
+                    self.state.flags.append(end.flag)
+                return end
+        return None
+
     def settle(self) -> None:
         pr = self.preset
-        self._enter("settle")
-        ke_limit = run_stats.settle_energy_limit(self.mass, len(self.clumps), pr)
-        while self.state.failure is None:
-            row = self.run_chunk("settle", pr["settle_max_time"] + pr["spinup_max_time"] + pr["measure_max_time"])
-            verdict = run_stats.settle_verdict(O.time, row.get("kinetic_energy", 0), ke_limit, pr)
-            if verdict == "unsettled":
-                self.state.flags.append(f"bed not settled at t={O.time:.2f} s (kinetic energy {row.get('kinetic_energy'):.3g} J)")
-            if verdict:
-                break
+        self._run_phase("settle", pr["settle_max_time"] + pr["spinup_max_time"] + pr["measure_max_time"])
         self.state.t_settled = O.time
 
     def spin_up(self) -> None:
         pr = self.preset
         self.rotation.angularVelocity = self.omega
-        t0 = self._enter("spinup")
         self.state.steady = False
-        while self.state.failure is None:
-            self.run_chunk("spinup", t0 + pr["spinup_max_time"] + pr["measure_max_time"])
-            ang = run_stats.phase_angles(self.state.rows, "spinup")
-            verdict = run_stats.steady_verdict(ang, O.time - t0, pr)
-            self.state.steady = verdict == "steady"
-            if verdict == "not steady":
-                self.state.flags.append(f"no steady state within {pr['spinup_max_time']} s of rotation")
-            if verdict:
-                break
+        t0 = self._enter("spinup")
+        end = self._run_phase("spinup", t0 + pr["spinup_max_time"] + pr["measure_max_time"])
+        self.state.steady = end is not None and end.steady
         self.state.t_steady = O.time
 
     def measure(self) -> None:
-        pr = self.preset
         t0 = self._enter("measure")
-        while self.state.failure is None:
-            self.run_chunk("measure", t0 + pr["measure_max_time"])
-            ang = run_stats.phase_angles(self.state.rows, "measure")
-            if run_stats.measure_done(ang, O.time - t0, pr):
-                break
+        self._run_phase("measure", t0 + self.preset["measure_max_time"])
         self.state.t_end = O.time
 
     # ------------------------------------------------------------------ record
-    def _wall_split_summary(self) -> dict:
-        """Where the wall time went [s], and this script's share of the stepping phases (sampling over
-        engines + sampling): the project's overhead on YADE's C++ step loop."""
-        w = dict(self.state.wall_split, checkpoint_s=self.state.checkpoint_cost_s)
-        stepping = w["engines_s"] + w["sampling_s"]
-        w["sampling_share"] = w["sampling_s"] / stepping if stepping > 0 else None
-        since = self.state.wall_split_from_iter
-        w["covers"] = "the whole run" if since is None else f"the run from iteration {since} on (resumed)"
-        return w
-
-    def _rolling_summary(self) -> dict | None:
-        """Object rolling: per phase, the share of particle updates held at the engine's cap and the applied
-        over Eq. 7's demanded torque (sums of magnitudes over all updates); None for YADE's own law."""
-        if self.preset["rolling_model"] != "object":
-            return None
-        out = {}
-        for phase, t in self.state.rolling_stats.items():
-            out[phase] = dict(t, share_capped=t["capped"] / t["particles"] if t.get("particles") else None,
-                              applied_over_demanded=t["applied_Nm"] / t["demanded_Nm"] if t.get("demanded_Nm") else None)
-        return out
-
     def _cohesion_summary(self) -> dict:
         """Which cohesion law ran; for 'jkr' its settings and the engine's contact counts (summed over the
         steps since the process started, or since it resumed)."""
@@ -412,60 +336,40 @@ class DrumRun:
                 "engine_counts": jkr_cohesion.take_stats()}
 
     def finish(self, yade_batch: str) -> int:
+        """Write the snapshot, the summary (schema drum-run-summary/1) and publish the run folder; the exit
+        status: 3 for a failed run, else 0."""
         pr, st = self.preset, self.state
-        meas = run_stats.measuring_rows(st.rows)
-        flags = run_stats.run_flags(st.rows, st.flags, pr["slip_ratio"])
-        status = run_stats.run_status(st.failure, flags)
-        angle, com_angle = run_stats.angle_statistics(st.rows)
-        summary = {
+        summary = run_record.run_summary(st.rows, st.flags, st.failure, pr, st.t_settled, st.t_steady, O.time,
+                                         st.steady)
+        summary.update({
             "schema": run_files.SUMMARY_SCHEMA,
-            "status": status, "failure": st.failure, "flags": flags,
             "run": int(self.params.get("run", 0)), "description": self.params.get("description", ""),
             "preset": self.preset_name, "study": self.study.name, "seed": self.seed,
             "params": {k: float(self.params[k]) for k in PARAM_NAMES},
             "preset_settings": pr, "preset_digest": self.preset_digest,
-            "angle": angle, "com_angle": com_angle,
-            "wall_rotation_ratio": run_stats.wall_rotation_ratio(st.rows),
-            "phases": {"settled_s": self.state.t_settled, "steady_s": self.state.t_steady,
-                       "end_s": O.time, "steady_reached": self.state.steady},
             "dt": O.dt, "rayleigh_time": self.rayleigh, "steps": O.iter,
             "rolling_lever_factor": self.rolling_lever_factor,
             "n_particles": len(self.clumps), "n_spheres": len(self.members),
             "wall_time_s": time.time() - self.t_wall0,
             "threads": int(os.environ.get("OMP_NUM_THREADS", "1")),
             "yade_version": yade_version(), "host": socket.gethostname(),
-            "machine": f"{platform.machine()} {os.cpu_count()} cores", "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "job": yade_batch,
-            "resumed_from": self.state.resumed,
-            "checkpoint_wall_s": self.state.checkpoint_cost_s,
-            "wall_split": self._wall_split_summary(),
-            "object_rolling": self._rolling_summary(),
+            "resumed_from": st.resumed,
+            "checkpoint_wall_s": st.checkpoint_cost_s,
+            "wall_split": st.wall_split_summary(),
+            "object_rolling": st.rolling_summary() if pr["rolling_model"] == "object" else None,
             "cohesion": self._cohesion_summary(),
-        }
-        if self.state.failure is None:
-            if self.last_surface is not None:
-                pts, rad, fs = self.last_surface
-                run_files.write_snapshot(os.path.join(self.work, "snapshot.csv.gz"), pts, rad,
-                                       np.repeat(np.arange(len(self.clumps)), len(pts) // len(self.clumps)))
-                title = (f"run {summary['run']}: {summary['angle']['mean_deg']:.1f} deg "
-                         f"(+- {summary['angle']['std_deg'] or 0:.1f}), t = {O.time:.2f} s, {status}")
-                angle_mod.draw_cross_section(pts, rad, self.drum_r, fs, os.path.join(self.work, "cross_section.png"),
-                                             title=title)
+        })
+        if st.failure is None and self.last_spheres is not None:
+            # the bed as the last readable sample saw it (analysis.report.runs_figures draws it)
+            pts, rad = self.last_spheres
+            run_files.write_snapshot(os.path.join(self.work, "snapshot.csv.gz"), pts, rad,
+                                     np.repeat(np.arange(len(self.clumps)), len(pts) // len(self.clumps)))
         checkpoint.remove(self.work)
-        offsets, radii = _member_offsets(self.clumps)
-        packed = frames_mod.pack_frames(self.work, offsets, radii)
-        summary["frames"] = {"file": frames_mod.FRAMES_FILE, "n_frames": len(self.state.rows),
-                             "bytes": os.path.getsize(packed)} if packed else None
-        if packed and self.state.failure is None and meas:
-            try:                     # a bed whose flow cannot be read is a result, not a crash of the run
-                summary["flow"] = flow_summary(frames_mod.read_frames(packed), self.drum_r, self.drum_l,
-                                               particle_of_study(self.study, self.template))
-            except (InputError, ValueError) as exc:
-                summary["flow"] = {"error": str(exc)}
-        summary["files"] = run_files.file_digests(self.work)
-        run_files.write_summary(self.work, summary)
-        run_files.publish(self.work, self.out_dir)
-        return 0 if status != "failed" else 3
+        offsets, radii = scene.member_offsets(self.clumps)
+        run_record.record_run(self.work, self.out_dir, summary, st.rows, offsets, radii, self.drum,
+                              particle_of_study(self.study, self.template))
+        return 0 if summary["status"] != "failed" else 3
 
 
 def run_from_table(table, yade_batch: str) -> int:
@@ -492,10 +396,7 @@ def run_from_table(table, yade_batch: str) -> int:
         print(f"drum: {out} already complete, nothing to do")
         return 0
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    lock = os.open(out + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)   # released by the kernel however the process ends
-    except BlockingIOError:
+    if try_lock(out + ".lock") is None:     # held until the process ends, however it ends
         print(f"drum: {out} is being computed by another process; not starting a second copy", file=sys.stderr)
         return 4
     if run_files.is_complete(out):          # published by another job between the first check and the lock

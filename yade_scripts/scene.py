@@ -71,3 +71,27 @@ def engines(p: dict, sphere_radius: float, force_ref: float, verlet: float,
                        zeroPoint=(0, 0, 0), ids=[], label="drum_rotation"),
         NewtonIntegrator(damping=0.0, gravity=(0, 0, -9.81), label="newton"),
     ]
+
+
+# --------------------------------------------------------------------------- the clumps read back
+def clump_frame(cids: list[int]) -> dict:
+    """The clumps' poses and velocities as analysis.study.frames stores them: quaternions (w, x, y, z)."""
+    states = [O.bodies[i].state for i in cids]
+    return {"pos": np.array([s.pos for s in states]), "vel": np.array([s.vel for s in states]),
+            "quat": np.array([(q[3], q[0], q[1], q[2]) for q in (s.ori for s in states)]),
+            "angvel": np.array([s.angVel for s in states])}
+
+
+def member_offsets(cids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Member centres in each clump's body frame (n, m, 3) [m] and radii (n, m), in ``shape.members`` order."""
+    offsets, radii = [], []
+    for c in cids:
+        members = O.bodies[c].shape.members
+        offsets.append([tuple(members[k][0]) for k in members.keys()])
+        radii.append([O.bodies[k].shape.radius for k in members.keys()])
+    return np.array(offsets, dtype=float), np.array(radii, dtype=float)
+
+
+def sphere_positions(member_ids: np.ndarray) -> np.ndarray:
+    """Centres [m] of the clumps' member spheres, (n, 3)."""
+    return np.array([O.bodies[int(i)].state.pos for i in member_ids])

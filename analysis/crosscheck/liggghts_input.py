@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from analysis.errors import InputError
 from analysis.model.contact_params import rayleigh_time, young_from_shear
 from analysis.model.flow_field import particle_of_study
+from analysis.model.run_record import Drum
 from analysis.stats.design import design_from_study
 from analysis.study.definition import Study
 from analysis.study.presets import load_template
@@ -151,6 +152,11 @@ class Case:
     def omega(self) -> float:
         """Drum angular speed [rad/s] about +y."""
         return self.speed_rpm * 2.0 * math.pi / 60.0
+
+    @property
+    def drum(self) -> Drum:
+        """The drum and its clumps as a sample reads them (analysis.model.run_record)."""
+        return Drum(self.drum_radius, self.drum_length, self.radius, self.mass, self.omega)
 
     @property
     def insert_every(self) -> int:

@@ -7,9 +7,9 @@ a valid summary is finished and is never recomputed.
 How the phases are driven: LIGGGHTS only steps. Each LIGGGHTS process (a *segment*: ``in.segNN``,
 ``log.segNN``) dumps every sample (``sample_interval``) and writes restarts: every sample while the drum is
 at rest, every 5 samples (0.2 s) while it turns. This driver reads each dump as it appears, rebuilds the
-clumps (analysis.crosscheck.liggghts_dump), and applies the YADE drum's rules (yade_scripts/drum_run.py)
-with the same functions (analysis.model.run_stats: settle_verdict, steady_verdict, measure_done, and the
-run's flags and angle statistics at the end):
+clumps (analysis.crosscheck.liggghts_dump), and measures and records them as the YADE drum
+(yade_scripts/drum_run.py) does, with the same code (analysis.model.run_record: the sample, the phase ends,
+the summary):
 
 * fill: LIGGGHTS inserts the clumps (insert/rate/region, 0.4 s) in the upper drum; then
 * settle (drum at rest): settled at the first sample with t >= settle_min_time and translational kinetic
@@ -28,7 +28,7 @@ dropped). LIGGGHTS is started with a list of arguments (no shell), at ``nice -n 
 from __future__ import annotations
 
 import dataclasses
-import fcntl
+import functools
 import glob
 import json
 import math
@@ -43,18 +43,17 @@ import tempfile
 import time
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from analysis.crosscheck import liggghts_dump as ld
 from analysis.crosscheck.liggghts_input import (RESTART_EVERY_SAMPLES, Case, case_files, case_record,
                                                 segment_input)
 from analysis.errors import InputError
-from analysis.model import angle as angle_mod
-from analysis.model import run_stats
-from analysis.model.flow_field import Particle, flow_summary
+from analysis.model import run_record, run_stats
+from analysis.model.flow_field import Particle
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
 from analysis.study.preflight import preflight
+from analysis.study.processes import die_with_parent, nice_autogroup, try_lock, unlock
 
 LIGGGHTS = "/usr/bin/liggghts"
 CHECKPOINT = "checkpoint.json"
@@ -88,66 +87,15 @@ def point_folder(root: str, case: Case) -> str:
     return os.path.join(root, case.label)
 
 
-# --------------------------------------------------------------------------- one sample (pure)
-def max_overlap_fraction(xyz: np.ndarray, radius: float, clump_of: np.ndarray, drum_r: float, drum_l: float) -> float:
-    """Largest overlap between spheres of different clumps, or of a sphere with the drum, over the radius."""
-    tree = cKDTree(xyz)
-    pairs = tree.query_pairs(2.0 * radius, output_type="ndarray")
-    m = 0.0
-    if len(pairs):
-        pairs = pairs[clump_of[pairs[:, 0]] != clump_of[pairs[:, 1]]]
-        if len(pairs):
-            d = np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1)
-            m = float((2.0 * radius - d).max())
-    rho = np.hypot(xyz[:, 0], xyz[:, 2])
-    m = max(m, float((rho + radius - drum_r).max()), float((np.abs(xyz[:, 1]) + radius - 0.5 * drum_l).max()))
-    return max(m, 0.0) / radius
-
-
+# --------------------------------------------------------------------------- one sample
 def sample_row(case: Case, xyz: np.ndarray, radii: np.ndarray, clumps: ld.Clumps, phase: str, t: float,
-               step: int) -> tuple[dict, list[str], list[str]]:
-    """One sample as the YADE drum records it: (row, failures, flags). Same fields and thresholds as
-    yade_scripts/drum_run.py DrumRun.sample, on sphere centres and rebuilt clumps."""
-    s, failures, flags = case.settings, [], []
-    pos, vel = clumps.pos, clumps.vel
-    row = {"time": t, "phase": phase, "iter": int(step)}
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
-        return row, ["non-finite positions or velocities"], flags
-    rho_ax = np.hypot(pos[:, 0], pos[:, 2])
-    out = (rho_ax > case.drum_radius + 0.5 * case.radius) | (np.abs(pos[:, 1]) > 0.5 * case.drum_length + 0.5 * case.radius)
-    ke = 0.5 * case.mass * float(np.sum(vel ** 2))
-    row.update(kinetic_energy=ke, n_outside=int(out.sum()))
-    if out.any():
-        failures.append(f"{int(out.sum())} particles left the drum")
-    if ke / len(pos) > 0.5 * case.mass * s["max_speed"] ** 2:
-        failures.append(f"kinetic energy blow-up (mean speed above {s['max_speed']} m/s)")
-    near_wall = rho_ax > case.drum_radius - 2.5 * case.radius
-    w = (vel[:, 0] * pos[:, 2] - vel[:, 2] * pos[:, 0]) / np.maximum(rho_ax ** 2, 1e-12)
-    row["wall_rotation_ratio"] = float(np.mean(w[near_wall]) / case.omega) if near_wall.any() else float("nan")
-    if phase != "settle":
-        try:
-            fs = angle_mod.free_surface_angle(xyz, radii, case.drum_radius, axis="y")
-            cm = angle_mod.com_angle(xyz, radii, axis="y")
-            row.update(angle_deg=fs["angle_signed_deg"], com_angle_deg=cm["com_signed_deg"],
-                       surface_rms_m=fs["residual_rms_m"])
-        except Exception as exc:  # a bed the method cannot read is a result, not a crash (as the YADE drum)
-            row.update(angle_deg=float("nan"), com_angle_deg=float("nan"))
-            flags.append(f"angle not measurable at t={t:.2f}: {exc}")
-    m = len(case.spheres)
-    row["max_overlap_frac"] = max_overlap_fraction(xyz, case.radius, np.arange(len(xyz)) // m,
-                                                   case.drum_radius, case.drum_length)
-    if row["max_overlap_frac"] > s["max_overlap_fraction"]:
-        failures.append(f"overlap {row['max_overlap_frac']:.2f} r exceeds {s['max_overlap_fraction']} r")
-    return row, failures, flags
-
-
-
-
-def summarize_angles(rows: list[dict], case: Case, flags: list[str]) -> dict:
-    """The measuring phase's numbers and the run's flags, by the YADE drum's own rules (analysis.model.run_stats)."""
-    angle, com_angle = run_stats.angle_statistics(rows)
-    return {"flags": run_stats.run_flags(rows, flags, case.settings["slip_ratio"]), "angle": angle,
-            "com_angle": com_angle, "wall_rotation_ratio": run_stats.wall_rotation_ratio(rows)}
+               step: int) -> run_record.Sample:
+    """One sample as the YADE drum records it (analysis.model.run_record.measure_sample), on the dump's sphere
+    centres ``xyz`` and ``radii`` and the rebuilt clumps; the overlap from the sphere centres."""
+    clump_of = np.arange(len(xyz)) // len(case.spheres)
+    return run_record.measure_sample(
+        case.drum, case.settings, phase, t, step, clumps.pos, clumps.vel, lambda: (xyz, radii),
+        lambda: run_record.max_overlap_fraction(xyz, case.radius, clump_of, case.drum_radius, case.drum_length))
 
 
 def drum_quat(case: Case, t: float, t_spin: float | None) -> tuple[float, float, float, float]:
@@ -202,15 +150,10 @@ class PointRun:
         ck.pop("identity")
         self.st = ck
         step = int(ck["restart_step"])
-        frames_mod.drop_frames_after(self.work, step)
+        run_record.rewind(self.work, self.st["rows"], step)
         for f in glob.glob(os.path.join(self.work, "dumps", "d.*.txt")):
             os.remove(f)
-        ts = os.path.join(self.work, "timeseries.csv")
-        if os.path.exists(ts):
-            os.remove(ts)
-        for row in self.st["rows"]:
-            run_files.append_timeseries(self.work, row)
-        self.st["resumed"].append({"step": step, "phase": ck["phase"], "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        self.st["resumed"].append({"step": step, "phase": ck["phase"], "date": run_record.now()})
         self.log(f"crosscheck: {self.case.label}: resumed from {ck['restart']} (phase {ck['phase']}, "
                  f"{len(ck['rows'])} samples kept)")
         return True
@@ -246,14 +189,17 @@ class PointRun:
         args = ["nice", "-n", str(self.nice), self.exe, "-in", name, "-log", f"log.seg{k:02d}", "-screen", os.devnull,
                 "-nocite"]
         seg = {"input": name, "log": f"log.seg{k:02d}", "restart_in": st["restart"], "rotate": rotate,
-               "start_step": st["last_step"] if st["restart"] else 0, "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+               "start_step": st["last_step"] if st["restart"] else 0, "date": run_record.now()}
         self.log(f"crosscheck: {c.label}: segment {k} ({'turning' if rotate else 'fill + settle' if st['restart'] is None else 'settle'}), "
                  f"{' '.join(args)}")
         t0 = time.time()
         with open(os.path.join(self.work, f"err.seg{k:02d}"), "wb") as err_file:
             proc = subprocess.Popen(args, cwd=self.work, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                    stderr=err_file, preexec_fn=_die_with_parent, start_new_session=True)
-        _nice_autogroup(proc.pid, self.nice)
+                                    stderr=err_file, start_new_session=True,
+                                    # SIGTERM when the driver dies: no LIGGGHTS left running on its own (nice
+                                    # keeps the pid: it execs LIGGGHTS)
+                                    preexec_fn=functools.partial(die_with_parent, signal.SIGTERM))
+        nice_autogroup(proc.pid, self.nice)      # nice alone does not order a process in its own session
         rusage, stop, status = None, False, None
         try:
             while True:
@@ -349,36 +295,28 @@ class PointRun:
         phase = st["phase"]
         frames_mod.write_frame(self.work, step, t, phase, drum_quat(c, t, st["t_spin"]), cl.pos, cl.quat, cl.vel,
                                cl.angvel)
-        row, failures, flags = sample_row(c, dump.xyz(), self.radii, cl, phase, t, step)
+        sample = sample_row(c, dump.xyz(), self.radii, cl, phase, t, step)
+        row = sample.row
         st["rows"].append(row)
-        st["flags"] += flags
+        st["flags"] += sample.flags
         st["last_step"] = step
         run_files.append_timeseries(self.work, row)
-        if failures:
-            st["failure"] = "; ".join(f"{f} at t={t:.3f} s" for f in failures)
+        if sample.failures:
+            st["failure"] = run_record.failure_text(sample.failures, t)
             return True
-        end = False
-        if phase == "settle":
-            res = run_stats.settle_verdict(t, row.get("kinetic_energy", math.inf),
-                                           run_stats.settle_energy_limit(c.mass, c.n_particles, c.settings), c.settings)
-            if res:
-                if res == "unsettled":
-                    st["flags"].append(f"bed not settled at t={t:.2f} s (kinetic energy {row['kinetic_energy']:.3g} J)")
+        ke_limit = run_stats.settle_energy_limit(c.mass, c.n_particles, c.settings)
+        t0 = st["phase_t0"] if st["phase_t0"] is not None else t
+        res = run_record.phase_end(phase, row, st["rows"], t, t - t0, ke_limit, c.settings)
+        end = res is not None and phase != "spinup"          # spin-up and measure are one segment
+        if res is not None:
+            if res.flag:
+                st["flags"].append(res.flag)
+            if phase == "settle":
                 st.update(phase="spinup", phase_t0=t, t_spin=t, t_settled=t)
-                end = True
-        elif phase == "spinup":
-            res = run_stats.steady_verdict(run_stats.phase_angles(st["rows"], "spinup"), t - st["phase_t0"],
-                                           c.settings)
-            if res:
-                st["steady"] = res == "steady"
-                if not st["steady"]:
-                    st["flags"].append(f"no steady state within {c.settings['spinup_max_time']} s of rotation")
-                st.update(phase="measure", phase_t0=t, t_steady=t)
-        elif phase == "measure":
-            if run_stats.measure_done(run_stats.phase_angles(st["rows"], "measure"), t - st["phase_t0"], c.settings):
-                st["done"] = True
-                st["t_end"] = t
-                end = True
+            elif phase == "spinup":
+                st.update(phase="measure", phase_t0=t, t_steady=t, steady=res.steady)
+            else:
+                st.update(done=True, t_end=t)
         every = c.sample_steps * (1 if phase == "settle" else RESTART_EVERY_SAMPLES)
         if step % every == 0 or end:
             snap = json.loads(json.dumps(dict(st, restart=f"restart/r.{step}.bin", restart_step=step),
@@ -398,22 +336,21 @@ class PointRun:
         return self.finish()
 
     def finish(self) -> dict:
+        """Write the summary (schema drum-run-summary/1, with the LIGGGHTS segments' timing) and publish the
+        point's folder; the summary read back."""
         c, st = self.case, self.st
-        out = summarize_angles(st["rows"], c, st["flags"])
-        status = "failed" if st["failure"] else ("inconsistent" if out["flags"] else "ok")
         segs = st["segments"]
         turning = [g for g in segs if g["rotate"] and g.get("cpu_s") is not None]
         sim_turn = sum((g["end_step"] - g["start_step"]) * c.dt for g in turning)
         cpu_turn = sum(g["cpu_s"] for g in turning)
-        summary = {
-            "status": status, "failure": st["failure"], "run": c.run, "code": CODE,
+        summary = run_record.run_summary(st["rows"], st["flags"], st["failure"], c.settings, st["t_settled"],
+                                         st["t_steady"], st.get("t_end"), st["steady"])
+        summary.update({
+            "run": c.run, "code": CODE,
             "description": f"LIGGGHTS cdt cross-check of design run {c.run}",
             "preset": c.preset, "cohesion": c.cohesion, "seed": c.seed,
             "params": dict(c.params, poisson_ratio=c.poisson),
             "preset_settings": c.settings, "input": case_record(c),
-            **out,
-            "phases": {"settled_s": st["t_settled"], "steady_s": st["t_steady"], "end_s": st.get("t_end"),
-                       "steady_reached": st["steady"]},
             "dt": c.dt, "rayleigh_time": c.rayleigh, "steps": st["last_step"],
             "n_particles": c.n_particles, "n_spheres": c.n_particles * len(c.spheres),
             "rigid_fit_max_misfit_m": st["max_misfit_m"],
@@ -423,57 +360,21 @@ class PointRun:
             "turning_cpu_s_per_simulated_s": cpu_turn / sim_turn if sim_turn > 0 else None,
             "turning_simulated_s": sim_turn,
             "liggghts_version": liggghts_version(self.exe), "liggghts": self.exe, "nice": self.nice,
-            "uname": " ".join(platform.uname()), "nproc": os.cpu_count(),
-            "machine": f"{platform.machine()} {os.cpu_count()} cores",
-            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "resumed_from": st["resumed"],
+            "uname": " ".join(platform.uname()), "nproc": os.cpu_count(), "resumed_from": st["resumed"],
             "timing_covers": ("the segments listed; the work of a segment interrupted after its last checkpoint is "
                               "not in wall_time_s / cpu_time_s" if st["resumed"] else "the whole point"),
             "python": sys.version.split()[0],
-        }
+        })
         for d in ("dumps", "restart"):
             shutil.rmtree(os.path.join(self.work, d), ignore_errors=True)
-        for f in glob.glob(os.path.join(self.work, "restart_forced_*")):
-            os.remove(f)
-        ck = os.path.join(self.work, CHECKPOINT)
-        if os.path.exists(ck):
-            os.remove(ck)
-        packed = frames_mod.pack_frames(self.work, np.repeat(self.offsets[None], c.n_particles, axis=0),
-                                        self.radii.reshape(c.n_particles, -1))
-        summary["frames"] = ({"file": frames_mod.FRAMES_FILE, "n_frames": len(st["rows"]),
-                              "bytes": os.path.getsize(packed)} if packed else None)
-        if packed and st["failure"] is None and any(r["phase"] == "measure" for r in st["rows"]):
-            try:
-                summary["flow"] = flow_summary(frames_mod.read_frames(packed), c.drum_radius, c.drum_length,
-                                               Particle(c.particle_diameter, c.particle_volume))
-            except (InputError, ValueError) as exc:
-                summary["flow"] = {"error": str(exc)}
-        summary["files"] = run_files.file_digests(self.work)
-        summary = run_files.json_safe(summary)
-        run_files.write_summary(self.work, summary)
-        run_files.publish(self.work, self.final)
+        for f in glob.glob(os.path.join(self.work, "restart_forced_*")) + [os.path.join(self.work, CHECKPOINT)]:
+            if os.path.exists(f):
+                os.remove(f)
+        run_record.record_run(self.work, self.final, summary, st["rows"],
+                              np.repeat(self.offsets[None], c.n_particles, axis=0),
+                              self.radii.reshape(c.n_particles, -1), c.drum,
+                              Particle(c.particle_diameter, c.particle_volume), nan_as_null=True)
         return run_files.read_summary(self.final)
-
-
-def _nice_autogroup(pid: int, nice: int) -> None:
-    """With the kernel's autogroup scheduling (``/proc/sys/kernel/sched_autogroup_enabled`` = 1), ``nice`` only
-    orders processes within one session: a process in its own session gets a whole session's share of the CPU
-    whatever its nice level. LIGGGHTS is started in a session of its own (``start_new_session``), and that
-    session's autogroup is given the same nice level, so it takes only what the other sessions leave."""
-    try:
-        with open(f"/proc/{pid}/autogroup", "w", encoding="ascii") as f:
-            f.write(str(int(nice)))
-    except OSError:
-        pass
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the driver dies (Linux prctl PR_SET_PDEATHSIG), so an interrupted
-    driver never leaves a LIGGGHTS process running on its own (nice keeps the pid: it execs LIGGGHTS)."""
-    try:
-        import ctypes
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
 
 
 def _log_tail(path: str) -> str:
@@ -496,11 +397,9 @@ def run_point(case: Case, root: str, exe: str | None = None, nice: int = 19, log
         log(f"crosscheck: {final} already complete, nothing to do")
         return done
     preflight(root, 1, case.n_particles)
-    lock = os.open(final + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        raise InputError(f"{final} is being computed by another process") from None
+    lock = try_lock(final + ".lock")
+    if lock is None:
+        raise InputError(f"{final} is being computed by another process")
     try:
         summary = PointRun(case, final, exe, nice=nice, log=log).run()
         if (summary["status"] == "failed" and "insertion incomplete" in (summary.get("failure") or "")
@@ -516,4 +415,4 @@ def run_point(case: Case, root: str, exe: str | None = None, nice: int = 19, log
                                log=log).run()
         return summary
     finally:
-        os.close(lock)
+        unlock(lock)

@@ -1,7 +1,7 @@
-"""A drum run's phase rules and verdict from its samples (pure; the YADE drum, yade_scripts/drum_run.py, and the
-LIGGGHTS driver, analysis/crosscheck/runner.py, call the same functions after every sample and at the end).
+"""A drum run's phase rules and verdict from its samples (pure; analysis.model.run_record applies them for the
+YADE drum, yade_scripts/drum_run.py, and the LIGGGHTS driver, analysis/crosscheck/runner.py).
 
-A sample row is what yade_scripts/drum_run.py records at each sample interval: ``phase`` (settle, spinup,
+A sample row is what analysis.model.run_record.measure_sample records at each sample interval: ``phase`` (settle, spinup,
 measure), ``angle_deg`` and ``com_angle_deg`` (signed, deg; NaN where the surface could not be read) and
 ``wall_rotation_ratio`` (the wall layer's angular speed over the drum's). Only the measuring phase counts.
 Angles are reported as magnitudes [deg]; the standard error is analysis.model.steady_state's.

@@ -50,3 +50,22 @@ class DrumState:
         else:
             state.wall_split = {**_wall_split(), **data["wall_split"]}
         return state
+
+    def wall_split_summary(self) -> dict:
+        """Where the wall time went [s], and the driver's share of the stepping phases (sampling over
+        engines + sampling): the project's overhead on YADE's C++ step loop."""
+        w = dict(self.wall_split, checkpoint_s=self.checkpoint_cost_s)
+        stepping = w["engines_s"] + w["sampling_s"]
+        w["sampling_share"] = w["sampling_s"] / stepping if stepping > 0 else None
+        since = self.wall_split_from_iter
+        w["covers"] = "the whole run" if since is None else f"the run from iteration {since} on (resumed)"
+        return w
+
+    def rolling_summary(self) -> dict:
+        """Object rolling: per phase, the share of particle updates held at the engine's cap and the applied
+        over Eq. 7's demanded torque (sums of magnitudes over all updates)."""
+        out = {}
+        for phase, t in self.rolling_stats.items():
+            out[phase] = dict(t, share_capped=t["capped"] / t["particles"] if t.get("particles") else None,
+                              applied_over_demanded=t["applied_Nm"] / t["demanded_Nm"] if t.get("demanded_Nm") else None)
+        return out

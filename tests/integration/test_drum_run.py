@@ -1,7 +1,7 @@
 """One drum run in YADE, launched as yade-batch launches it (YADE_BATCH=table:line), on a tiny preset.
 
 Checks the run's outputs and their consistency: finished folder (no .partial), a valid checksummed
-summary, the time series and snapshot it describes, and a picture of the cross-section.
+summary, the time series and snapshot it describes, and the cross-section picture the report draws from it.
 """
 import csv
 import json
@@ -116,7 +116,9 @@ def test_timeseries_snapshot_and_picture_match_the_summary(tiny_run):
     pts, rad = run_files.read_snapshot(str(folder / "snapshot.csv.gz"))
     assert len(pts) == 240
     assert np.all(np.hypot(pts[:, 0], pts[:, 2]) + rad <= 0.025 * 1.01)      # inside the drum
-    assert (folder / "cross_section.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (folder / "cross_section.png").exists()         # derived: drawn outside YADE, by the report
+    from analysis.report.runs_figures import cross_section_png
+    assert cross_section_png(folder).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_frames_rebuild_the_snapshot_and_follow_the_samples(tiny_run):

@@ -207,6 +207,13 @@ def _truncate(name, keep=0.5):
     return f
 
 
+def _derived_png_truncated(folder):
+    """The cross-section picture the report draws into a run folder, damaged."""
+    from analysis.report.runs_figures import cross_section_png
+    cross_section_png(folder)
+    _truncate("cross_section.png", 0.5)(folder)
+
+
 def _flip_gzip_byte(folder):
     p = folder / "snapshot.csv.gz"
     data = bytearray(p.read_bytes())
@@ -237,7 +244,7 @@ CORRUPTIONS = {
     "timeseries_truncated": _truncate("timeseries.csv", 0.7),
     "snapshot_truncated": _truncate("snapshot.csv.gz", 0.6),
     "snapshot_byte_flipped": _flip_gzip_byte,
-    "png_truncated": _truncate("cross_section.png", 0.5),
+    "png_truncated": _derived_png_truncated,
     "frames_truncated": _truncate("frames.npz", 0.6),
     "frames_byte_flipped": _flip_byte("frames.npz"),
     "frames_missing": lambda folder: (folder / "frames.npz").unlink(),

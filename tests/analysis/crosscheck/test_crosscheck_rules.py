@@ -1,5 +1,5 @@
-"""The driver's per-sample measurement (analysis.crosscheck.runner), checked on constructed samples; its phase
-rules are the YADE drum's own functions, tested in tests/analysis/model/test_run_stats.py."""
+"""The driver's per-sample measurement (analysis.crosscheck.runner on analysis.model.run_record, the YADE drum's
+own), checked on constructed samples; the phase rules are tested in tests/analysis/model/test_run_stats.py."""
 import json
 import os
 import math
@@ -10,6 +10,7 @@ import pytest
 from analysis.crosscheck import liggghts_input as li
 from analysis.crosscheck import runner
 from analysis.crosscheck.liggghts_dump import Clumps
+from analysis.model import run_record
 from analysis.paths import ROOT
 from analysis.study.definition import load_study
 
@@ -26,9 +27,9 @@ def test_overlap_between_clumps_and_with_the_wall():
     xyz = np.array([[0.0, 0.0, 0.0], [1.9 * R, 0.0, 0.0], [0.0, 0.0, 0.01], [0.0, 0.0, 0.0105]])
     # spheres 0, 1 in different clumps overlap by 0.1 r; 2, 3 (same clump) overlap more but do not count
     clump_of = np.array([0, 1, 2, 2])
-    assert runner.max_overlap_fraction(xyz, R, clump_of, 0.05, 0.1) == pytest.approx(0.1, rel=1e-9)
+    assert run_record.max_overlap_fraction(xyz, R, clump_of, 0.05, 0.1) == pytest.approx(0.1, rel=1e-9)
     wall = np.array([[0.05 - 0.8 * R, 0.0, 0.0]])                            # 0.2 r into the drum wall
-    assert runner.max_overlap_fraction(wall, R, np.array([0]), 0.05, 0.1) == pytest.approx(0.2, rel=1e-9)
+    assert run_record.max_overlap_fraction(wall, R, np.array([0]), 0.05, 0.1) == pytest.approx(0.2, rel=1e-9)
 
 
 def _bed_turning_rigidly(case, omega):
@@ -44,25 +45,29 @@ def _bed_turning_rigidly(case, omega):
 
 def test_sample_measures_the_wall_layer_turning_with_the_drum(case):
     cl, xyz = _bed_turning_rigidly(case, case.omega)
-    row, failures, _ = runner.sample_row(case, xyz, np.full(len(xyz), R), cl, "settle", 1.0, 10)
-    assert failures == []
+    s = runner.sample_row(case, xyz, np.full(len(xyz), R), cl, "settle", 1.0, 10)
+    row = s.row
+    assert s.failures == [] and s.finite
     assert row["wall_rotation_ratio"] == pytest.approx(1.0, rel=1e-9)
     ke = 0.5 * MASS * np.sum(cl.vel ** 2)
     assert row["kinetic_energy"] == pytest.approx(ke)
     assert case.omega == pytest.approx(25 * 2 * math.pi / 60)
     out = Clumps(pos=cl.pos + [0, 0.06, 0], quat=cl.quat, vel=cl.vel, angvel=cl.angvel, rms_misfit_m=0, max_misfit_m=0)
-    _, failures, _ = runner.sample_row(case, xyz, np.full(len(xyz), R), out, "settle", 1.0, 10)
+    failures = runner.sample_row(case, xyz, np.full(len(xyz), R), out, "settle", 1.0, 10).failures
     assert any("left the drum" in f for f in failures)
+    assert run_record.failure_text(failures, 1.0).endswith(" at t=1.000 s")
 
 
 def test_slipping_bed_is_flagged_as_the_yade_drum_flags_it(case):
     rows = [{"phase": "measure", "angle_deg": 30.0 + k % 3, "com_angle_deg": 28.0, "wall_rotation_ratio": 0.3}
             for k in range(30)]
-    out = runner.summarize_angles(rows, case, [])
+    out = run_record.run_summary(rows, [], None, case.settings, 0.5, 0.7, 1.0, True)
     assert any("slips on the wall" in f for f in out["flags"])
     assert out["angle"]["mean_deg"] == pytest.approx(np.mean([30.0 + k % 3 for k in range(30)]))
-    ok = runner.summarize_angles([dict(r, wall_rotation_ratio=0.9) for r in rows], case, [])
-    assert ok["flags"] == []
+    assert out["status"] == "inconsistent"
+    ok = run_record.run_summary([dict(r, wall_rotation_ratio=0.9) for r in rows], [], None, case.settings, 0.5, 0.7,
+                                1.0, True)
+    assert ok["flags"] == [] and ok["status"] == "ok"
 
 
 def test_drum_orientation_follows_the_turning_time(case):

@@ -25,5 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(measure_points_file(args.points, args.drum_diameter, args.axis, args.central_fraction, args.json, args.png))
+    def draw(points, radii, drum_radius: float, result: dict) -> None:
+        from analysis.report.cross_section import draw_cross_section      # matplotlib: only when drawing
+        draw_cross_section(points, radii, drum_radius, result, args.png, title=args.points)
+
+    print(measure_points_file(args.points, args.drum_diameter, args.axis, args.central_fraction, args.json,
+                              draw if args.png else None))
     return 0

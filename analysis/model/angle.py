@@ -29,12 +29,11 @@ import math
 import numpy as np
 
 from analysis.errors import InputError
-from analysis.study import run_files
 
 AXES = ("x", "y")
 _UNIT = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
 _EZ = _UNIT["z"]
-_PLOT_COORD = {"y": "x", "x": "y"}  # horizontal plot coordinate of the cross-section
+PLOT_COORD = {"y": "x", "x": "y"}  # horizontal plot coordinate of the cross-section
 
 
 # --------------------------------------------------------------------------- geometry
@@ -393,7 +392,7 @@ def free_surface_angle(points, radii, drum_radius: float, axis: str = "y", centr
         "n_dropped": int((~keep).sum()),
         "line": {"point": to_3d(foot[None, :], axis, axial)[0].tolist(),
                  "direction": to_3d(up[None, :], axis, 0.0)[0].tolist()},
-        "line_plot": {"coords": [_PLOT_COORD[axis], "z"], "point": to_plot(foot[None, :], axis)[0].tolist(),
+        "line_plot": {"coords": [PLOT_COORD[axis], "z"], "point": to_plot(foot[None, :], axis)[0].tolist(),
                       "direction": dir_plot.tolist()},
         "chord": {"endpoints": to_3d(ends, axis, axial).tolist(), "endpoints_plot": to_plot(ends, axis).tolist(),
                   "length_m": 2.0 * half},
@@ -462,45 +461,3 @@ def com_angle(points, radii, axis: str = "y", masses=None, fill_fraction: float 
     if fill_fraction is not None and drum_radius is not None:
         out["flat_com_radius_m"] = flat_segment_com_radius(_check_drum_radius(drum_radius), fill_fraction)
     return out
-
-
-# --------------------------------------------------------------------------- drawing
-def draw_cross_section(points, radii, drum_radius: float, result: dict, path: str, title: str = "",
-                       axis: str | None = None) -> str:
-    """PNG of the cross-section: discs to scale, drum circle, fitted line and window (Agg)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle
-
-    p, r = _as_points(points, radii)
-    big_r = _check_drum_radius(drum_radius)
-    axis = check_axis(axis or result.get("axis", "y"))
-    hz = to_plot(project(p, axis), axis)
-    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=120)
-    discs = PatchCollection([Circle((h, z), rad) for (h, z), rad in zip(hz, r)],
-                            facecolor="#d9a441", edgecolor="#6b4a12", linewidth=0.3, alpha=0.35)
-    ax.add_collection(discs)
-    ax.add_patch(Circle((0.0, 0.0), big_r, fill=False, edgecolor="black", linewidth=1.5))
-    ax.plot([0], [0], "k+", markersize=8)
-    ends = np.asarray(result["chord"]["endpoints_plot"])
-    cends = np.asarray(result["central"]["endpoints_plot"])
-    ax.plot(ends[:, 0], ends[:, 1], "--", color="tab:blue", linewidth=1.0, label="fitted surface, full chord")
-    ax.plot(cends[:, 0], cends[:, 1], "-", color="tab:red", linewidth=2.2,
-            label=f"fit window ({100 * result['central']['fraction']:.0f} % of chord)")
-    ax.set_xlim(-1.05 * big_r, 1.05 * big_r)
-    ax.set_ylim(-1.05 * big_r, 1.05 * big_r)
-    ax.set_aspect("equal")
-    h_name = result.get("line_plot", {}).get("coords", [_PLOT_COORD[axis], "z"])[0]
-    ax.set_xlabel(f"{h_name} [m]")
-    ax.set_ylabel("z [m]")
-    head = f"{title}\n" if title else ""
-    ax.set_title(f"{head}free surface {result['angle_deg']:.2f}° (signed {result['angle_signed_deg']:+.2f}°), "
-                 f"n = {result['n_points']} columns")
-    ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    run_files.save_figure(fig, path)
-    plt.close(fig)
-    return path

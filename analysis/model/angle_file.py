@@ -10,11 +10,12 @@ from __future__ import annotations
 import csv
 import json
 import math
+from typing import Callable
 
 import numpy as np
 
 from analysis.errors import InputError
-from analysis.model.angle import AXES, com_angle, draw_cross_section, free_surface_angle
+from analysis.model.angle import AXES, com_angle, free_surface_angle
 
 COLUMNS = ("x", "y", "z", "r")
 
@@ -63,10 +64,11 @@ def read_points_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def measure_points_file(points_csv: str, drum_diameter: str, axis: str = "y", central_fraction: str = "0.6",
-                        json_path: str = "angle.json", png: str | None = None) -> str:
+                        json_path: str = "angle.json", draw: Callable | None = None) -> str:
     """Measure the bed of ``points_csv`` in a drum of ``drum_diameter`` [m] (text, as given) about ``axis``,
-    fitting the central share ``central_fraction`` of the surface chord; write ``json_path`` and, with ``png``,
-    the cross-section figure; the one line to print."""
+    fitting the central share ``central_fraction`` of the surface chord; write ``json_path`` and, with ``draw``,
+    call ``draw(points, radii, drum_radius, result)`` (the cross-section figure: analysis.report.cross_section);
+    the one line to print."""
     diameter = _number(drum_diameter, "--drum-diameter")
     if not (math.isfinite(diameter) and diameter > 0):
         raise InputError(f"--drum-diameter {drum_diameter!r} out of range (expected > 0 m)")
@@ -87,7 +89,7 @@ def measure_points_file(points_csv: str, drum_diameter: str, axis: str = "y", ce
     with open(json_path, "w") as fh:
         json.dump(out, fh, indent=2)
         fh.write("\n")
-    if png:
-        draw_cross_section(points, radii, 0.5 * diameter, result, png, title=points_csv)
+    if draw is not None:
+        draw(points, radii, 0.5 * diameter, result)
     return (f"angle {result['angle_deg']:.2f} deg (signed {result['angle_signed_deg']:+.2f}), "
             f"centre-of-mass {com['com_angle_deg']:.2f} deg, {result['n_points']} surface points -> {json_path}")

@@ -40,7 +40,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from analysis.model.angle import (_PLOT_COORD, _as_points, _check_drum_radius, _check_inside, check_axis,
+from analysis.model.angle import (PLOT_COORD, _as_points, _check_drum_radius, _check_inside, check_axis,
                                   free_surface_angle, project, segment_half_angle_rad, to_3d, to_plot)
 from analysis.errors import InputError
 from analysis.study.frames import PHASES, Frames, frame_spheres
@@ -211,7 +211,7 @@ def _line_result(a: float, b: float, big_r: float, central_fraction: float, axis
         "angle_signed_deg": signed,
         "line": {"point": to_3d(foot[None, :], axis, axial)[0].tolist(),
                  "direction": to_3d(up[None, :], axis, 0.0)[0].tolist()},
-        "line_plot": {"coords": [_PLOT_COORD[axis], "z"], "point": to_plot(foot[None, :], axis)[0].tolist(),
+        "line_plot": {"coords": [PLOT_COORD[axis], "z"], "point": to_plot(foot[None, :], axis)[0].tolist(),
                       "direction": to_plot(up[None, :], axis)[0].tolist()},
         "chord": {"endpoints": to_3d(ends, axis, axial).tolist(), "endpoints_plot": to_plot(ends, axis).tolist(),
                   "length_m": 2.0 * half},

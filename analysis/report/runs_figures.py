@@ -77,6 +77,7 @@ def cross_section_png(folder: Path) -> Path | None:
     if summ is None or not snap.is_file() or not (summ.get("preset_settings") or {}).get("drum_diameter"):
         return None
     from analysis.model import angle as angle_mod
+    from analysis.report.cross_section import draw_cross_section
     pts, rad = run_files.read_snapshot(str(snap))
     big_r = 0.5 * float(summ["preset_settings"]["drum_diameter"])
     try:
@@ -86,7 +87,7 @@ def cross_section_png(folder: Path) -> Path | None:
     a = summ.get("angle") or {}
     title = (f"run {summ.get('run')}: {a.get('mean_deg') or float('nan'):.1f} deg (+- {a.get('std_deg') or 0:.1f}), "
              f"t = {(summ.get('phases') or {}).get('end_s') or float('nan'):.2f} s, {summ.get('status')}")
-    angle_mod.draw_cross_section(pts, rad, big_r, fs, str(png), title=title)
+    draw_cross_section(pts, rad, big_r, fs, str(png), title=title)
     return png
 
 

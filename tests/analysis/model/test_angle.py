@@ -14,8 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from analysis.model.angle import (com_angle, draw_cross_section, free_surface_angle, project, rise_direction,
-                                  segment_half_angle_rad)
+from analysis.model.angle import com_angle, free_surface_angle, project, rise_direction, segment_half_angle_rad
 from analysis.errors import InputError
 from tests.synthetic.synthetic_bed import make_bed, paper_like_bed
 from analysis.paths import ROOT
@@ -226,16 +225,7 @@ def test_bad_input_raises_input_error(mutate):
             com_angle(p, r, axis=kw.get("axis", "y"), drum_radius=0.05)
 
 
-# ----------------------------------------------------------------------------- drawing and CLI
-def test_draw_cross_section_writes_png(tmp_path):
-    b = bed(52.6, 0.35, 0.1, 1)
-    res = free_surface_angle(b.points, b.radii, 0.05)
-    out = draw_cross_section(b.points, b.radii, 0.05, res, str(tmp_path / "x.png"), title="test")
-    with open(out, "rb") as fh:
-        assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
-    assert os.path.getsize(out) > 10_000
-
-
+# ----------------------------------------------------------------------------- CLI
 def _cli(*args):
     env = dict(os.environ, PYTHONPATH=ROOT)
     return subprocess.run(["/usr/bin/python3", "-m", "analysis", "angle", *args], capture_output=True, text=True,

@@ -1,10 +1,14 @@
 """A run's cross-section picture is derived (run_files.DERIVED_FILES): a clone holds none, the run check does
 not need it, and the report draws it again from the run's snapshot (so a run commits only its data)."""
+import os
 import shutil
 
+from analysis.model.angle import free_surface_angle
 from analysis.paths import ROOT
+from analysis.report.cross_section import draw_cross_section
 from analysis.report.runs_figures import cross_section_png, cross_section_sheet
 from analysis.study import run_check, run_files
+from tests.synthetic.synthetic_bed import make_bed
 
 RUN = ROOT / "studies/acerola_ccd/runs/paper_eq7/run16"
 
@@ -45,3 +49,12 @@ def test_the_best_worst_sheet_draws_from_run_folders(tmp_path):
     import matplotlib.pyplot as plt
     img = plt.imread(str(out))[..., :3]
     assert (img.mean(axis=-1) < 0.9).mean() > 0.2           # the bed's discs fill the panel, not a "missing" note
+
+
+def test_draw_cross_section_writes_png(tmp_path):
+    b = make_bed(52.6, 0.35, 0.05, axis="y", length=0.1, seed=1)
+    res = free_surface_angle(b.points, b.radii, 0.05)
+    out = draw_cross_section(b.points, b.radii, 0.05, res, str(tmp_path / "x.png"), title="test")
+    with open(out, "rb") as fh:
+        assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert os.path.getsize(out) > 10_000

@@ -102,6 +102,17 @@ def tree_hash(*folders: Path) -> dict[str, str]:
     return out
 
 
+def assert_run_kept(folder: Path, kept: dict[str, str]) -> None:
+    """The finished run ``folder`` is as it was when ``kept`` (its tree_hash) was taken: every file it had is
+    byte for byte the same, and the only files added are derived ones (run_files.DERIVED_FILES: the report
+    draws the cross-section picture from the run's snapshot into a folder that lacks it)."""
+    from analysis.study.run_files import DERIVED_FILES
+    now = tree_hash(folder)
+    assert {k: now.get(k) for k in kept} == kept
+    added = sorted(k for k in now if k not in kept)
+    assert all(Path(k).name in DERIVED_FILES for k in added), added
+
+
 # ---------------------------------------------------------------- processes and sockets
 def _stat(pid: int) -> tuple[int, int] | None:
     """(ppid, pgid) of ``pid`` from /proc/PID/stat, None if gone."""

@@ -137,7 +137,7 @@ def test_kill9_of_yade_batch_lets_running_jobs_finish(h, tiny_study, tmp_path):
     kept = h.tree_hash(_runs(tiny_study) / "run27")
     r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert h.tree_hash(_runs(tiny_study) / "run27") == kept
+    h.assert_run_kept(_runs(tiny_study) / "run27", kept)
 
 
 def test_kill9_of_make_stops_everything_and_rerun_completes(h, tiny_study, tmp_path):
@@ -154,7 +154,7 @@ def test_kill9_of_make_stops_everything_and_rerun_completes(h, tiny_study, tmp_p
     r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "1 already finished, 1 to run" in r.stdout
-    assert h.tree_hash(_runs(tiny_study) / "run27") == kept
+    h.assert_run_kept(_runs(tiny_study) / "run27", kept)
 
 
 def test_kill9_of_the_pipeline_leftover_jobs_stopped_by_the_next(h, tiny_study, tmp_path):
@@ -171,7 +171,7 @@ def test_kill9_of_the_pipeline_leftover_jobs_stopped_by_the_next(h, tiny_study, 
     if h.group_pids(pgid) or "leftover" in r.stdout:   # the orphan may have finished first
         assert "stopped 1 leftover process" in r.stdout or "stopped 2 leftover process" in r.stdout, r.stdout
     _assert_group_gone(h, pgid)
-    assert h.tree_hash(_runs(tiny_study) / "run27") == kept
+    h.assert_run_kept(_runs(tiny_study) / "run27", kept)
     assert _summary(tiny_study, 28) is not None
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import gzip
 import hashlib
+import io
 import json
 import math
 import os
@@ -162,8 +163,10 @@ def _csv_value(v):
 
 
 def write_snapshot(path: str, points: np.ndarray, radii: np.ndarray, particle: np.ndarray) -> None:
-    """Sphere centres and radii (m) with their particle index, gzip CSV (x,y,z,r,particle)."""
-    with gzip.open(path, "wt", encoding="utf-8") as f:
+    """Sphere centres and radii (m) with their particle index, gzip CSV (x,y,z,r,particle). The gzip header's time
+    is 0, so the same bed gives the same bytes (and the same checksum in the summary) whenever it is written."""
+    with open(path, "wb") as raw, gzip.GzipFile(filename=os.path.basename(path), mode="wb", fileobj=raw, mtime=0) as gz, \
+            io.TextIOWrapper(gz, encoding="utf-8") as f:
         f.write("x,y,z,r,particle\n")
         for (x, y, z), r, p in zip(points, radii, particle):
             f.write(f"{x:.6e},{y:.6e},{z:.6e},{r:.6e},{int(p)}\n")

@@ -62,6 +62,23 @@ def test_timeseries_and_snapshot_round_trip(tmp_path):
     np.testing.assert_allclose(r, [2e-3, 2e-3])
 
 
+def test_the_same_bed_written_twice_gives_the_same_snapshot_bytes(tmp_path, monkeypatch):
+    """No write time in the gzip header: a bed written at two times (the clock moved by a day) is the same file,
+    so a rerun's summary records the same snapshot checksum; gzip reads it back as written."""
+    import gzip
+    import time
+    pts, radii, owner = np.array([[0.01, 0.0, -0.02], [0.0, 0.03, 0.0]]), np.array([2e-3, 2e-3]), np.array([0, 1])
+    first, second = str(tmp_path / "a" / "snapshot.csv.gz"), str(tmp_path / "b" / "snapshot.csv.gz")
+    os.makedirs(os.path.dirname(first))
+    os.makedirs(os.path.dirname(second))
+    run_files.write_snapshot(first, pts, radii, owner)
+    later = time.time() + 86400.0
+    monkeypatch.setattr(time, "time", lambda: later)
+    run_files.write_snapshot(second, pts, radii, owner)
+    assert open(first, "rb").read() == open(second, "rb").read()
+    assert gzip.decompress(open(first, "rb").read()).decode().splitlines()[0] == "x,y,z,r,particle"
+
+
 def test_file_digests_cover_every_file_but_summary_and_progress(tmp_path):
     d = str(tmp_path)
     for name, text in (("timeseries.csv", "a"), ("progress.json", "{}"), ("summary.json", "{}"), ("x.png", "b")):

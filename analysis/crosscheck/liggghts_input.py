@@ -208,7 +208,8 @@ def make_case(study: Study, run: int, preset: str | None = None, cohesion: str =
         raise InputError(f"insert floor {insert_floor!r} drum radii: allowed -0.5 to 0.5")
     if lever not in LEVER_MODES:
         raise InputError(f"lever {lever!r} (allowed: {', '.join(LEVER_MODES)})")
-    s = resolve_preset(study, preset).settings    # one design run, no campaign: resolved here
+    resolved = resolve_preset(study, preset)    # one design run, no campaign: resolved here
+    s = resolved.settings
     tpl = load_template(os.path.join(study.directory, s["template"]))
     particle = particle_of_study(study, tpl)
     p = design_row(study, run)
@@ -232,7 +233,7 @@ def make_case(study: Study, run: int, preset: str | None = None, cohesion: str =
                 principal_inertia=tuple(float(v) for v in tpl["principal_inertia"]),
                 drum_radius=0.5 * float(s["drum_diameter"]), drum_length=float(s["drum_length"]),
                 speed_rpm=float(s["speed_rpm"]), segments=int(s["drum_segments"]), k_pp=k_pp, k_pw=k_pw,
-                settings=dict(s), lever=lever, insert_floor=float(insert_floor),
+                settings=resolved.as_dict(), lever=lever, insert_floor=float(insert_floor),
                 particle_diameter=particle.diameter, particle_volume=particle.volume)
 
 

@@ -508,7 +508,7 @@ def calibrate_preset(study_dir: str, preset: str, budget: int = 16, batch: int =
             raise InputError(f"{study.path}: [[experiment.measurement]] at preset {others[0]}: make calibrate runs "
                              f"one operating condition ({preset}); a measurement at another speed ranks the "
                              "family's sets (report/<preset>/measurements.md) but is not yet run by the loop")
-    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, measure, dict(req.preset.settings))
+    evals, slots, rounds, pending = resumed_state(study, runs_dir, space, measure, req.preset.as_dict())
 
     def save(cal: Calibrator) -> None:
         runs_dir.mkdir(parents=True, exist_ok=True)
@@ -572,7 +572,7 @@ def collect_calibration(study_dir: str, preset: str, out=None) -> int:
     space, std = space_of(study), standard_of(study)
     runs_dir = study.directory / "runs" / preset
     evals, slots, rounds, pending = resumed_state(study, runs_dir, space, float(study.calibration["measure_time"]),
-                                                  dict(req.preset.settings))
+                                                  req.preset.as_dict())
     if not rounds:
         raise InputError(f"{runs_dir / LEDGER}: no calibration round to collect (run make calibrate first)")
     cal = make_calibrator(study, space, std, int(study.calibration["n_sets"]), lambda p, r: [], study.seed, evals,

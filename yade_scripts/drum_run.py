@@ -27,7 +27,7 @@ from analysis.model import run_record, run_stats
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
 from analysis.study.processes import try_lock
-from yade_scripts import checkpoint, contact_model, jkr_cohesion, scene
+from yade_scripts import checkpoint, contact_model, jkr_cohesion, scene, sliding_damping
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                "interface_energy", "poisson_ratio")
@@ -148,6 +148,8 @@ class DrumRun:
             print("drum: rolling model 'object': Eq. 7 on each particle's own rotation, R_i per contact", flush=True)
         if pr["cohesion_model"] == "jkr":
             self._add_jkr_engine()
+        if pr["tangential_damping"] == "always":
+            sliding_damping.install()
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
         self.rotation.ids = list(self.facets)
         self.sample_steps = max(1, int(round(pr["sample_interval"] / O.dt)))
@@ -359,6 +361,8 @@ class DrumRun:
             "wall_split": st.wall_split_summary(),
             "object_rolling": st.rolling_summary() if pr["rolling_model"] == "object" else None,
             "cohesion": self._cohesion_summary(),
+            "sliding_damping": (sliding_damping.engine().take_stats() if pr["tangential_damping"] == "always"
+                                else None),
         })
         if st.failure is None and self.last_spheres is not None:
             # the bed as the last readable sample saw it (analysis.report.runs_figures draws it)

@@ -465,6 +465,9 @@ PRESET_KEYS = Section({   # one drum run's settings: [presets.NAME] (analysis.st
     # without adhesion + the JKR engine (yade_scripts.jkr_cohesion, the paper's Eqs. 8-12, friction on the
     # repulsive part)
     "cohesion_model": key(one_of("mindlin", "jkr"), default="mindlin"),
+    # 'stick': YADE's law alone (tangential damping only on a sticking contact); 'always': the damping -cs v_s added to
+    # sliding contacts too, outside the Coulomb cap (yade_scripts.sliding_damping; docs/contact_model.md 8)
+    "tangential_damping": key(one_of("stick", "always"), default="stick"),
     # 'jkr': w = gamma ('eq12', pull-off Eq. 12's 3/2 pi gamma R*) or 2 gamma ('eq8')
     "jkr_work": key(one_of("eq12", "eq8"), default="eq12"),
     # 'jkr': contact made at touch, kept to delta_c (True); or the curve on approach too, no loop energy (False;

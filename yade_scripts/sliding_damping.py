@@ -1,0 +1,136 @@
+"""Tangential damping while a contact slides, outside the Coulomb cap (runs inside YADE 2023.02a).
+
+YADE's ``Law2_ScGeom_MindlinPhys_Mindlin`` adds its tangential damping -cs v_s only to a contact that sticks; a
+sliding contact carries the elastic force scaled to mu F_n and no damping (``pkg/dem/HertzMindlin.cpp``, measured
+in docs/contact_model.md 8). This engine adds the missing term to every contact the law has just marked sliding
+(``MindlinPhys.isSliding``), on top of the capped elastic force: the ordering ``damping_on_top`` of
+analysis.model.oblique_contact, the one ordering of section 8 whose sliding friction depends on e
+(J_t/(mu J_n) 3.6 at e 0.2 against 2.3 at e 0.8 in full sliding at mu 0.8), and the reading of EDEM's "limited by
+mu_s F_n" in which the cap binds the spring alone.
+
+The term is the law's own, with the law's quantities of this step: cs = 2 betas sqrt(m ks) with ks = kso sqrt(u_N)
+(the law's ``phys.ks``), m the law's m* (the dynamic body's mass against a fixed one, m1 m2 / (m1 + m2) otherwise;
+clump members carry their clump's mass in the drum) and v_s = ``geom.shearInc`` / dt. The law applies
+-shearForce to id1 and +shearForce to id2 at the contact point; this engine adds shearForce's damping part
+(-cs v_s) the same way, through each body's force and the torque about its own centre (clump members pass both
+to their clump in NewtonIntegrator).
+
+Run by a PyRunner every step between the InteractionLoop and NewtonIntegrator (``install``); the walk over the
+real interactions in Python is its cost (bench: ``python3 -m yade_scripts.sliding_damping --bench``). Holds no
+state a checkpoint must keep: the masses are read again when the scene or its body count changes. SI units.
+"""
+from __future__ import annotations
+
+import gc
+import math
+
+from yade import InteractionLoop, O, PyRunner
+
+MODES = ("stick", "always")     # the preset's tangential_damping: YADE's law alone, or this engine on top
+LABEL = "sliding_damping"
+STAT_KEYS = ("calls", "contacts", "sliding", "dissipated_J")
+
+
+class SlidingDamping:
+    """The engine (see the module docstring): ``step()`` once a step, after the law."""
+
+    def __init__(self):
+        self.scene = None
+        self.n_bodies = -1
+        self.mass: dict = {}        # body id -> (mass [kg], dynamic)
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
+        self.stats["dissipated_J"] = 0.0
+
+    def bound(self) -> bool:
+        return self.scene is not None and self.n_bodies == len(O.bodies) and self.scene == O._sceneObj
+
+    def _bind(self) -> None:
+        self.mass = {b.id: (b.state.mass, bool(b.dynamic)) for b in O.bodies if b is not None}
+        self.scene, self.n_bodies = O._sceneObj, len(O.bodies)
+
+    def reduced_mass(self, id1: int, id2: int) -> float:
+        """The law's m* of a pair (HertzMindlin.cpp: the dynamic body's mass against a fixed one)."""
+        m1, d1 = self.mass[id1]
+        m2, d2 = self.mass[id2]
+        if d2 and not d1:
+            return m2
+        if d1 and not d2:
+            return m1
+        return m1 * m2 / (m1 + m2)
+
+    def step(self) -> int:
+        """Add -cs v_s to every contact sliding this step; returns how many."""
+        if not self.bound():
+            self._bind()
+        dt = O.dt
+        forces, bodies = O.forces, O.bodies
+        n = n_all = 0
+        dissipated = 0.0
+        was_enabled = gc.isenabled()
+        gc.disable()            # the walk makes no cycles; the collector's passes would double its cost
+        try:
+            for i in O.interactions.all(True):
+                n_all += 1
+                ph = i.phys
+                if not ph.isSliding or ph.ks <= 0.0:
+                    continue
+                id1, id2 = i.id1, i.id2
+                cs = 2.0 * ph.betas * math.sqrt(self.reduced_mass(id1, id2) * ph.ks)
+                if cs == 0.0:
+                    continue
+                g = i.geom
+                f1 = g.shearInc * (cs / dt)           # on id1: -(-cs v_s); on id2 its opposite
+                cpt = g.contactPoint
+                forces.addF(id1, f1)
+                forces.addT(id1, (cpt - bodies[id1].state.pos).cross(f1))
+                forces.addF(id2, -f1)
+                forces.addT(id2, (cpt - bodies[id2].state.pos).cross(-f1))
+                dissipated += f1.dot(g.shearInc)
+                n += 1
+        finally:
+            if was_enabled:
+                gc.enable()
+        st = self.stats
+        st["calls"] += 1
+        st["contacts"] += n_all
+        st["sliding"] += n
+        st["dissipated_J"] += dissipated
+        return n
+
+    def take_stats(self) -> dict:
+        """Totals since the last call (calls, contacts walked, sliding contacts damped, energy dissipated [J]),
+        and reset them."""
+        out = dict(self.stats)
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
+        self.stats["dissipated_J"] = 0.0
+        out["dissipated_J"] = float(out["dissipated_J"])
+        return out
+
+
+_ENGINE: list = [None]
+
+
+def engine() -> SlidingDamping:
+    """The process's one engine (made on first use)."""
+    if _ENGINE[0] is None:
+        _ENGINE[0] = SlidingDamping()
+    return _ENGINE[0]
+
+
+def sliding_damping_step() -> int:
+    """The PyRunner's entry."""
+    return engine().step()
+
+
+def install() -> PyRunner:
+    """The engine's PyRunner (label 'sliding_damping', every step) right after the InteractionLoop; a scene that
+    has one (a checkpoint) keeps it. Returns it."""
+    for e in O.engines:
+        if isinstance(e, PyRunner) and e.label == LABEL:
+            return e
+    runner = PyRunner(command="import yade_scripts.sliding_damping as _sd; _sd.sliding_damping_step()",
+                      iterPeriod=1, label=LABEL)
+    engines = O.engines
+    at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
+    O.engines = engines[:at] + [runner] + engines[at:]
+    return runner

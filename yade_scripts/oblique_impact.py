@@ -33,6 +33,7 @@ from analysis.model import oblique_contact as oc
 from yade_scripts import contact_model as cm
 from yade_scripts import scene as drum_scene
 from yade_scripts import single_contact as sc
+from yade_scripts import sliding_damping
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "studies/acerola_ccd/clump_template.json"
@@ -101,8 +102,9 @@ def _kappa(b, r_contact: np.ndarray, t: np.ndarray) -> float:
     return 1.0 + st.mass * float(t @ np.cross(inv @ np.cross(r_contact, t), r_contact))
 
 
-def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION) -> dict:
-    """Reset and build one case (bodies at rest); returns the ids, geometry and the pure-Python Body/Law."""
+def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_damping: str = "stick") -> dict:
+    """Reset and build one case (bodies at rest); returns the ids, geometry and the pure-Python Body/Law.
+    ``tangential_damping`` 'always': with the drum's sliding-damping engine (the ordering damping_on_top)."""
     if case not in CASES:
         raise ValueError(f"case {case!r} not in {CASES}")
     r = sc.RADIUS
@@ -123,6 +125,9 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION) -> dict:
         bid, offset = _clump(mat, tpl, tip, down, fixed=False)
         cm.use_clump_masses_for_damping()
     law_functor = O.engines[2].lawDispatcher.functors[0]
+    if tangential_damping == "always":
+        sliding_damping.install()
+        sliding_damping.engine().take_stats()
     O.trackEnergy = True
     law_functor.calcEnergy = True          # the law's dissipation trackers (off by default, even with trackEnergy)
     b = O.bodies[bid]
@@ -142,10 +147,11 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION) -> dict:
 
 
 def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction: float = DT_FRACTION,
-        record: bool = False) -> dict:
-    """One YADE impact; returns the measured row (see the module docstring of oblique_contact for the signs)."""
+        record: bool = False, tangential_damping: str = "stick") -> dict:
+    """One YADE impact; returns the measured row (see the module docstring of oblique_contact for the signs).
+    With ``tangential_damping`` 'always' the row's shearDampDissip includes the sliding-damping engine's."""
     p = sc.params(restitution=e, static_friction=mu, rolling_friction=0.0, interface_energy=0.0)
-    s = setup(case, p, dt_fraction)
+    s = setup(case, p, dt_fraction, tangential_damping)
     b = O.bodies[s["id"]]
     vt = psi * vn
     b.state.vel = Vector3(vt, 0.0, -vn)
@@ -185,6 +191,7 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
             hist["sliding"].append(bool(ph.isSliding))
     else:
         raise RuntimeError(f"{case}: the contact did not end")
+    engine_damping = sliding_damping.engine().take_stats()["dissipated_J"] if tangential_damping == "always" else 0.0
     st = b.state
     lever = s["lever"]
     u = st.vel + st.angVel.cross(Vector3(0.0, 0.0, -lever))      # the contact point's velocity
@@ -196,7 +203,8 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
            "off_plane_over_vt": math.hypot(st.vel[1], u[1]) / vt,
            "max_ft_over_mu_fn": max_ratio, "max_ft_over_mu_fn_sliding": max_ratio_sliding,
            "sliding_share": n_slide / steps,
-           "kinetic_lost": ke0 - ke1, "normDampDissip": lf.normDampDissip, "shearDampDissip": lf.shearDampDissip,
+           "kinetic_lost": ke0 - ke1, "normDampDissip": lf.normDampDissip,
+           "shearDampDissip": lf.shearDampDissip + engine_damping,
            "frictionDissipation": lf.frictionDissipation, "shearEnergy": lf.shearEnergy,
            "shearDampDissip_while_sliding": damp_while_sliding,
            "kappa": s["kappa"], "lever": lever,

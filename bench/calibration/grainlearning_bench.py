@@ -92,15 +92,20 @@ def settings_of(variant: str) -> dict:
 
 
 class Counter:
-    """The oracle and its call count; seeds as the package's oracle mode draws them (seed * 100003 + call no.)."""
+    """The oracle and its call count; seeds as the package's oracle mode draws them (seed * 100003 + call no.).
+    ``joint``: the oracle's answer carries the observables beyond the angle (analysis.stats.joint)."""
 
-    def __init__(self, study, oracle_name: str, seed: int):
-        self.study, self.seed, self.calls = study, seed, 0
+    def __init__(self, study, oracle_name: str, seed: int, joint: bool = False):
+        self.study, self.seed, self.calls, self.joint = study, seed, 0, joint
         self.oracle = load_oracle(f"{ORACLE_MODULE}:{oracle_name}")
         self.keys = list(study.factor_keys)
         self.centre = [0.0] * len(self.keys)
         self.i_s, self.i_r = self.keys.index("x3"), self.keys.index("x4")
         self.f_s, self.f_r = study.factors[self.i_s], study.factors[self.i_r]
+
+    def box(self) -> list[tuple[float, float]]:
+        """(low, high) of the two frictions: the design's axial levels."""
+        return [(float(f.levels[0]), float(f.levels[-1])) for f in (self.f_s, self.f_r)]
 
     def coded_point(self, mu_s: float, mu_r: float) -> list[float]:
         x = list(self.centre)
@@ -110,21 +115,139 @@ class Counter:
     def __call__(self, mu_s: float, mu_r: float) -> Evaluation:
         self.calls += 1
         x = self.coded_point(mu_s, mu_r)
+        if self.joint:
+            return oracle_evaluation(self.study, self.oracle, f"gl{self.calls:03d}", x,
+                                     self.seed * 100003 + self.calls, self.calls, joint=True)
         return oracle_evaluation(self.study, self.oracle, f"gl{self.calls:03d}", x, self.seed * 100003 + self.calls)
+
+
+def bayesian_calibration(cfg: dict, seed: int, box: list, obs_names: list, obs_data: list, sim_name: str,
+                         run_sim) -> object:
+    """GrainLearning's BayesianCalibration of the two frictions over ``box`` with these observables (each weighted
+    1), its settings ``cfg`` (settings_of), ``run_sim`` its one simulator callback; iterations are driven by the
+    caller (num_iter unbounded). A non-Halton initial sampling is given ``seed`` (GrainLearning's
+    IterativeBayesianFilter.initialize passes none)."""
+    from grainlearning import BayesianCalibration
+
+    calibration = BayesianCalibration.from_dict({
+        "num_iter": 10 ** 6,                           # driven here: one run_one_iteration at a time
+        "callback": run_sim,
+        "system": {
+            "param_names": ["static_friction", "rolling_friction"],
+            "param_min": [box[0][0], box[1][0]], "param_max": [box[0][1], box[1][1]],
+            "num_samples": cfg["num_samples"],
+            "obs_names": obs_names, "obs_data": obs_data,
+            "inv_obs_weight": [1.0] * len(obs_names),
+            "sim_name": sim_name, "sigma_tol": cfg["sigma_tol"],
+        },
+        "inference": {
+            "Bayes_filter": {"ess_target": cfg["ess_target"], "scale_cov_with_max": cfg["scale_cov_with_max"]},
+            "sampling": {"max_num_components": cfg["max_num_components"], "covariance_type": cfg["covariance_type"],
+                         "slice_sampling": cfg["slice_sampling"], "random_state": seed},
+            "initial_sampling": cfg["initial_sampling"],
+        },
+        "save_fig": -1,
+    })
+    if cfg["initial_sampling"] != "halton":
+        from grainlearning.sampling import generate_params_qmc
+        ibf = calibration.inference
+
+        def initialize(system):
+            system.param_data = generate_params_qmc(system, system.num_samples, cfg["initial_sampling"], seed=seed)
+            ibf.param_data_list.append(system.param_data)
+        ibf.initialize = initialize
+    return calibration
+
+
+class Iterations:
+    """GrainLearning's iterations as both benches drive them: ``best_sets(save)`` runs one iteration at a time while
+    another one fits under ``cap`` calls (``save()`` first, for run_isolated) and yields each new best set (mu_s,
+    mu_r, its replicates so far, its coded point): the most probable sample, whose own evaluation (``last``, this
+    iteration's in sample order) is its first replicate, or the posterior mean (no replicate yet). A set already
+    tried is recorded in ``attempts`` as such and not yielded."""
+
+    def __init__(self, calibration, call: Counter, cfg: dict, cap: int, last: list):
+        self.calibration, self.call, self.cfg, self.cap, self.last = calibration, call, cfg, cap, last
+        self.iteration = 0
+        self.gl_own_stop = None
+        self.tried: list[list[float]] = []
+        self.attempts: list[dict] = []
+        self.first = None               # the attempt of the first set meeting the standard
+        self.good = None                # ... of the first one meeting it that is also good by the bench's truth
+
+    def record(self, att: dict, good: bool) -> bool:
+        """Keep a set's attempt (its verdict in att["verdict"]); True when it is the good confirmed set that ends
+        the run."""
+        self.attempts.append(att)
+        if att["verdict"] == "confirmed":
+            self.first = self.first or att
+            if good:
+                self.good = att
+                return True
+        return False
+
+    def result(self, t0: float, **own) -> dict:
+        """What a bench records of a run so far: calls and iterations to the first set meeting the standard, the
+        calls and iterations spent, the attempts, GrainLearning's own stop, and ``own``, the bench's keys; ``t0``:
+        its time.perf_counter() at the start."""
+        first = self.first
+        return {"reached": first is not None, "calls": first["calls_after"] if first else self.call.calls,
+                "iterations": first["iteration"] if first else self.iteration, "confirmed": first, **own,
+                "calls_spent": self.call.calls, "iterations_done": self.iteration, "attempts": self.attempts,
+                "gl_own_stop": self.gl_own_stop, "timed_out": None, "wall_s": round(time.perf_counter() - t0, 2)}
+
+    def saver(self, progress: str | None, result):
+        """The ``save`` of best_sets: ``result()`` written to ``progress`` (if given)."""
+        def save() -> None:
+            if progress:
+                Path(progress).write_text(json.dumps(result(), default=float))
+        return save
+
+    def replicate(self, mu_s: float, mu_r: float, reps: list, judge) -> str:
+        """More replicates of a set (counted calls) while ``judge(reps)`` says 'replicate' and the cap allows; the
+        last verdict ('replicate' when the cap stopped it)."""
+        v = judge(reps) if reps else "replicate"
+        while v == "replicate" and self.call.calls < self.cap:
+            reps.append(self.call(mu_s, mu_r))
+            v = judge(reps)
+        return v
+
+    def best_sets(self, save):
+        call, cfg = self.call, self.cfg
+        while call.calls + cfg["num_samples"] <= self.cap:
+            save()
+            with redirect_stdout(io.StringIO()):
+                own_stop = self.calibration.run_one_iteration()
+            if own_stop:
+                self.gl_own_stop = self.gl_own_stop or {"iteration": self.iteration, "calls": call.calls}
+                self.calibration.increase_curr_iter()   # run_one_iteration leaves curr_iter alone when it stops
+            self.iteration += 1
+            system = self.calibration.system
+            if cfg["best"] == "posterior_mean":
+                mu_s, mu_r = (float(v) for v in system.estimated_params[-1])
+                reps = []
+            else:
+                i = int(np.argmax(self.calibration.inference.posterior))
+                mu_s, mu_r = (float(v) for v in system.param_data[i])
+                reps = [self.last[i]]
+            x = call.coded_point(mu_s, mu_r)
+            if any(same_point(x, t) for t in self.tried):
+                self.attempts.append({"iteration": self.iteration,
+                                      "params": {"static_friction": mu_s, "rolling_friction": mu_r},
+                                      "verdict": "already tried", "calls_after": call.calls})
+                continue
+            self.tried.append(x)
+            yield mu_s, mu_r, reps, x
 
 
 def grainlearning_to_confirmed(study, oracle_name: str, seed: int, variant: str, cap: int,
                                progress: str | None = None) -> dict:
     """GrainLearning to its first confirmed set (see the module doc); ``progress``: a file rewritten with the result
     so far after every iteration (what is left when run_isolated stops a run that hangs)."""
-    from grainlearning import BayesianCalibration
-
     cfg = settings_of(variant)
     std = standard_of(study)
     call = Counter(study, oracle_name, seed)
-    box = [(float(f.levels[0]), float(f.levels[-1])) for f in (call.f_s, call.f_r)]
     last: list[Evaluation] = []               # this iteration's evaluations, in sample order
-    attempts = []
 
     def run_sim(calib):
         last.clear()
@@ -136,130 +259,67 @@ def grainlearning_to_confirmed(study, oracle_name: str, seed: int, variant: str,
             data.append(np.array([[a], [w]]))          # (num_obs, num_steps) = (2, 1)
         calib.system.set_sim_data(data)
 
-    calibration = BayesianCalibration.from_dict({
-        "num_iter": 10 ** 6,                           # we drive the iterations: one run_one_iteration at a time
-        "callback": run_sim,
-        "system": {
-            "param_names": ["static_friction", "rolling_friction"],
-            "param_min": [box[0][0], box[1][0]],
-            "param_max": [box[0][1], box[1][1]],
-            "num_samples": cfg["num_samples"],
-            "obs_names": ["angle_deg", "wall_ratio"],
-            "obs_data": [[std.target], [1.0]],
-            "inv_obs_weight": cfg["inv_obs_weight"],
-            "sim_name": f"bench_{oracle_name}",
-            "sigma_tol": cfg["sigma_tol"],
-        },
-        "inference": {
-            "Bayes_filter": {"ess_target": cfg["ess_target"], "scale_cov_with_max": cfg["scale_cov_with_max"]},
-            "sampling": {"max_num_components": cfg["max_num_components"], "covariance_type": cfg["covariance_type"],
-                         "slice_sampling": cfg["slice_sampling"], "random_state": seed},
-            "initial_sampling": cfg["initial_sampling"],
-        },
-        "save_fig": -1,
-    })
-    if cfg["initial_sampling"] != "halton":            # IterativeBayesianFilter.initialize passes no seed: give one
-        from grainlearning.sampling import generate_params_qmc
-        ibf = calibration.inference
-
-        def initialize(system):
-            system.param_data = generate_params_qmc(system, system.num_samples, cfg["initial_sampling"], seed=seed)
-            ibf.param_data_list.append(system.param_data)
-        ibf.initialize = initialize
-    tried: list[list[float]] = []
-    gl_own_stop = None
-    first = true_first = None                          # the first confirmed set; the first one true to the oracle
-    iteration = 0
+    calibration = bayesian_calibration(cfg, seed, call.box(), ["angle_deg", "wall_ratio"], [[std.target], [1.0]],
+                                       f"bench_{oracle_name}", run_sim)
+    it = Iterations(calibration, call, cfg, cap, last)
     t0 = time.perf_counter()
 
-    def result() -> dict:
-        return {"reached": first is not None, "calls": first["calls_after"] if first else call.calls,
-                "iterations": first["iteration"] if first else iteration, "confirmed": first,
-                "confirmed_is_true": bool(first and first["true_within_standard"]),
-                "calls_to_true_confirmed": true_first["calls_after"] if true_first else None,
-                "calls_spent": call.calls, "iterations_done": iteration, "attempts": attempts,
-                "gl_own_stop": gl_own_stop, "timed_out": None,
-                "wall_s": round(time.perf_counter() - t0, 2)}
-
-    def save() -> None:
-        if progress:
-            Path(progress).write_text(json.dumps(result(), default=float))
-    while call.calls + cfg["num_samples"] <= cap:
-        save()
-        with redirect_stdout(io.StringIO()):
-            own_stop = calibration.run_one_iteration()
-        if own_stop:
-            gl_own_stop = gl_own_stop or {"iteration": iteration, "calls": call.calls}
-            calibration.increase_curr_iter()           # run_one_iteration leaves curr_iter alone when it stops
-        iteration += 1
-        system = calibration.system
-        if cfg["best"] == "posterior_mean":
-            mu_s, mu_r = (float(v) for v in system.estimated_params[-1])
-            reps = []
-        else:
-            i = int(np.argmax(calibration.inference.posterior))
-            mu_s, mu_r = (float(v) for v in system.param_data[i])
-            reps = [last[i]]                            # its own evaluation is its first replicate
-        x = call.coded_point(mu_s, mu_r)
-        if any(same_point(x, t) for t in tried):
-            attempts.append({"iteration": iteration, "params": {"static_friction": mu_s, "rolling_friction": mu_r},
-                             "verdict": "already tried", "calls_after": call.calls})
-            continue
-        tried.append(x)
-        v = verdict(point_stats(reps), std) if reps else "replicate"
-        while v == "replicate" and call.calls < cap:
-            reps.append(call(mu_s, mu_r))
-            v = verdict(point_stats(reps), std)
+    def result() -> dict:                              # good: a confirmed set true to the oracle
+        return it.result(t0, confirmed_is_true=bool(it.first and it.first["true_within_standard"]),
+                         calls_to_true_confirmed=it.good["calls_after"] if it.good else None)
+    save = it.saver(progress, result)
+    for mu_s, mu_r, reps, x in it.best_sets(save):
+        v = it.replicate(mu_s, mu_r, reps, lambda r: verdict(point_stats(r), std))
         ps = point_stats(reps)
         p = {"static_friction": mu_s, "rolling_friction": mu_r}
         full = physical(study, x)
         ta = oracles.true_angle(full, TRUTH[oracle_name]["curvature"])
         tw = oracles.true_wall(full, TRUTH[oracle_name]["mu_s0"])
-        att = {"iteration": iteration, "params": p, "verdict": v, "replicates": len(reps),
+        att = {"iteration": it.iteration, "params": p, "verdict": v, "replicates": len(reps),
                "mean_deg": ps.mean, "se_deg": ps.se, "wall_min": ps.wall_min, "true_angle_deg": ta, "true_wall": tw,
                "true_within_standard": bool(abs(ta - std.target) <= std.tol and tw >= std.wall_min),
                "calls_after": call.calls}
-        attempts.append(att)
-        if v == "confirmed":
-            first = first or att
-            if att["true_within_standard"]:
-                true_first = att
-                break
+        if it.record(att, att["true_within_standard"]):
+            break
     save()
     return result()
 
 
-def _child(oracle_name, seed, variant, cap, progress, out):
-    r = grainlearning_to_confirmed(load_study(str(STUDY)), oracle_name, seed, variant, cap, progress)
-    Path(out).write_text(json.dumps(r, default=float))
+def _child(target, args, progress, out):
+    Path(out).write_text(json.dumps(target(*args, progress=progress), default=float))
 
 
-def run_isolated(oracle_name: str, seed: int, variant: str, cap: int, limit_s: float) -> dict:
-    """grainlearning_to_confirmed in a child process, stopped after ``limit_s`` s: GrainLearning's GMM resampling
-    (regenerate_params: a secant search for how many slice-sampled Halton points give num_samples inside the box)
-    can ask for ever more points when the mixture sits against the box's edge; no signal stops that compiled loop.
-    A stopped run keeps the calls and attempts of its last finished iteration and says why in ``timed_out``."""
+def run_isolated(target, args: tuple, limit_s: float, empty: dict, what: str) -> dict:
+    """``target(*args, progress=FILE)`` (a GrainLearning run to a confirmed set) in a child process, stopped after
+    ``limit_s`` s: GrainLearning's GMM resampling (regenerate_params: a secant search for how many slice-sampled
+    Halton points give num_samples inside the box) can ask for ever more points when the mixture sits against the
+    box's edge; no signal stops that compiled loop. A stopped run keeps the calls and attempts of its last finished
+    iteration (``empty`` if it finished none) and says why in ``timed_out``; ``what`` names the run in errors."""
     ctx = multiprocessing.get_context("fork")
     with tempfile.TemporaryDirectory() as td:
         prog, out = Path(td) / "progress.json", Path(td) / "result.json"
-        p = ctx.Process(target=_child, args=(oracle_name, seed, variant, cap, str(prog), str(out)))
+        p = ctx.Process(target=_child, args=(target, args, str(prog), str(out)))
         p.start()
         p.join(limit_s)
         if p.is_alive():
             p.terminate()
             p.join()
-            r = json.loads(prog.read_text()) if prog.exists() else {
-                "reached": False, "calls": 0, "iterations": 0, "confirmed": None, "confirmed_is_true": False,
-                "calls_to_true_confirmed": None, "calls_spent": 0, "iterations_done": 0, "attempts": [],
-                "gl_own_stop": None}
+            r = json.loads(prog.read_text()) if prog.exists() else dict(empty)
             r["timed_out"] = (f"stopped after {limit_s:g} s wall in iteration {r['iterations_done'] + 1}'s "
                               f"GrainLearning step (run_one_iteration), {r['calls_spent']} calls spent")
             r["wall_s"] = limit_s
             return r
         if not out.exists():
-            raise RuntimeError(f"GrainLearning run {oracle_name} seed {seed} {variant}: the child died "
-                               f"(exit code {p.exitcode})")
+            raise RuntimeError(f"GrainLearning run {what}: the child died (exit code {p.exitcode})")
         return json.loads(out.read_text())
+
+
+EMPTY = {"reached": False, "calls": 0, "iterations": 0, "confirmed": None, "confirmed_is_true": False,
+         "calls_to_true_confirmed": None, "calls_spent": 0, "iterations_done": 0, "attempts": [], "gl_own_stop": None}
+
+
+def _angle_run(oracle_name, seed, variant, cap, progress=None):
+    return grainlearning_to_confirmed(load_study(str(STUDY)), oracle_name, seed, variant, cap, progress)
 
 
 # ---- the package's loop: read its calibration.json ----------------------------------------------------------
@@ -346,18 +406,26 @@ def versions() -> dict:
             "loop_source": source, "loop_files_sha256_16": sha}
 
 
+def gl_cell(r: dict, good: str, calls_to_good: str) -> str:
+    """A GrainLearning run's cell in a README table: its calls to its first confirmed set, with '*' and the calls to
+    the first good one (``calls_to_good``) when that set is not good (``good`` False); 'timeout' where it was
+    stopped without one."""
+    timeout = ", timeout" if r.get("timed_out") else ""
+    if not r["reached"]:
+        return f"not reached ({r['calls']}{timeout})"
+    if r[good]:
+        return f"{r['calls']}"
+    to_good = r[calls_to_good]
+    return f"{r['calls']}* ({to_good if to_good is not None else 'none' + timeout})"
+
+
 def markdown_table(res: dict) -> str:
     """The README's table from a results.json: calls per oracle and seed, both tools; '*' marks a confirmed set
     whose true angle is off by more than 0.5 deg (or true wall < 0.8), with the calls to the first true one."""
     variants = list(res["grainlearning"]["settings"])
 
     def cell(r):
-        if not r["reached"]:
-            return f"not reached ({r['calls']}{', timeout' if r.get('timed_out') else ''})"
-        if r["confirmed_is_true"]:
-            return f"{r['calls']}"
-        to_true = r["calls_to_true_confirmed"]
-        return f"{r['calls']}* ({to_true if to_true is not None else 'none' + (', timeout' if r.get('timed_out') else '')})"
+        return gl_cell(r, "confirmed_is_true", "calls_to_true_confirmed")
     one = res.get("package_loop_one_set", {}).get("runs")
     head = ["oracle", "seed", "loop: 1st set", "loop: 3 sets"] + (["loop --sets 1"] if one else []) + [
         f"GL {v}" for v in variants]
@@ -420,7 +488,7 @@ def main(argv=None) -> int:
                 ours1[name][str(seed)] = ours_summary(study, name, seed, Path(a.ours_one) / name / f"seed{seed}" /
                                                       "calibration.json", n_sets=1)
             for v in variants:
-                r = run_isolated(name, seed, v, a.cap, a.time_limit)
+                r = run_isolated(_angle_run, (name, seed, v, a.cap), a.time_limit, EMPTY, f"{name} seed {seed} {v}")
                 gl[v][name][str(seed)] = r
                 print(f"[bench] {name} seed {seed} GrainLearning {v}: "
                       + (f"confirmed after {r['calls']} calls ({r['iterations']} iterations), true to the oracle: "

@@ -26,16 +26,12 @@ from __future__ import annotations
 import argparse
 import datetime
 import hashlib
-import io
 import json
 import math
-import multiprocessing
 import os
 import shutil
 import sys
-import tempfile
 import time
-from contextlib import redirect_stdout
 from pathlib import Path
 
 import numpy as np
@@ -200,41 +196,18 @@ def ours_command(work: Path, out: Path, runs: list[tuple[str, str, int]]) -> Non
 
 
 # ---- GrainLearning (the bench venv) -----------------------------------------------------------------------------
-class Counter:
-    """The oracle and its call count; seeds as the package's oracle mode draws them (seed * 100003 + call no.)."""
-
-    def __init__(self, study, oracle_name: str, seed: int):
-        self.study, self.seed, self.calls = study, seed, 0
-        self.oracle = load_oracle(f"{ORACLE_MODULE}:{oracle_name}")
-        self.keys = list(study.factor_keys)
-        self.i_s, self.i_r = self.keys.index("x3"), self.keys.index("x4")
-        self.f_s, self.f_r = study.factors[self.i_s], study.factors[self.i_r]
-
-    def coded_point(self, mu_s: float, mu_r: float) -> list[float]:
-        x = [0.0] * len(self.keys)
-        x[self.i_s], x[self.i_r] = float(self.f_s.to_coded(mu_s)), float(self.f_r.to_coded(mu_r))
-        return x
-
-    def __call__(self, mu_s: float, mu_r: float) -> JointEvaluation:
-        self.calls += 1
-        return oracle_evaluation(self.study, self.oracle, f"gl{self.calls:03d}", self.coded_point(mu_s, mu_r),
-                                 self.seed * 100003 + self.calls, self.calls, joint=True)
-
-
 def grainlearning_to_confirmed(study_dir: str, oracle_name: str, label: str, seed: int, cfg: dict, cap: int,
                                scatter: dict, progress: str | None = None) -> dict:
     """GrainLearning with the angle, the depth and the wall ratio as its observables, to its first set meeting the
     joint standard (the most probable sample after each iteration, replicated with counted calls; its own
     evaluation is its first replicate), and on to its first such set within IDENTIFIED_WITHIN coded of the truth.
     ``scatter``: per measurement, what stands in for a run's missing SE (the loop's, the same standard)."""
-    from grainlearning import BayesianCalibration
+    import grainlearning_bench as glb
 
     study = load_study(study_dir)
     std, ms = standard_of(study), ordered_measurements(study)
-    call = Counter(study, oracle_name, seed)
-    box = [(float(f.levels[0]), float(f.levels[-1])) for f in (call.f_s, call.f_r)]
+    call = glb.Counter(study, oracle_name, seed, joint=True)
     last: list[JointEvaluation] = []
-    attempts: list[dict] = []
 
     def run_sim(calib):
         last.clear()
@@ -247,129 +220,41 @@ def grainlearning_to_confirmed(study_dir: str, oracle_name: str, label: str, see
         calib.system.set_sim_data(data)
 
     target = {m.observable: m.value for m in ms}
-    calibration = BayesianCalibration.from_dict({
-        "num_iter": 10 ** 6,                           # driven here: one run_one_iteration at a time
-        "callback": run_sim,
-        "system": {
-            "param_names": ["static_friction", "rolling_friction"],
-            "param_min": [box[0][0], box[1][0]], "param_max": [box[0][1], box[1][1]],
-            "num_samples": cfg["num_samples"],
-            "obs_names": ["angle_deg", DEPTH, "wall_ratio"],
-            "obs_data": [[target["dynamic_angle_deg"]], [target[DEPTH]], [1.0]],
-            "inv_obs_weight": [1.0, 1.0, 1.0],
-            "sim_name": f"bench_{oracle_name}", "sigma_tol": cfg["sigma_tol"],
-        },
-        "inference": {
-            "Bayes_filter": {"ess_target": cfg["ess_target"], "scale_cov_with_max": cfg["scale_cov_with_max"]},
-            "sampling": {"max_num_components": cfg["max_num_components"], "covariance_type": cfg["covariance_type"],
-                         "slice_sampling": cfg["slice_sampling"], "random_state": seed},
-            "initial_sampling": cfg["initial_sampling"],
-        },
-        "save_fig": -1,
-    })
-    if cfg["initial_sampling"] != "halton":            # IterativeBayesianFilter.initialize passes no seed: give one
-        from grainlearning.sampling import generate_params_qmc
-        ibf = calibration.inference
-
-        def initialize(system):
-            system.param_data = generate_params_qmc(system, system.num_samples, cfg["initial_sampling"], seed=seed)
-            ibf.param_data_list.append(system.param_data)
-        ibf.initialize = initialize
-    tried: list[list[float]] = []
-    first = close_first = None
-    gl_own_stop = None
-    iteration = 0
+    calibration = glb.bayesian_calibration(cfg, seed, call.box(), ["angle_deg", DEPTH, "wall_ratio"],
+                                           [[target["dynamic_angle_deg"]], [target[DEPTH]], [1.0]],
+                                           f"bench_{oracle_name}", run_sim)
+    it = glb.Iterations(calibration, call, cfg, cap, last)
     t0 = time.perf_counter()
 
-    def result() -> dict:
-        return {"reached": first is not None, "calls": first["calls_after"] if first else call.calls,
-                "iterations": first["iteration"] if first else iteration, "confirmed": first,
-                "confirmed_within": bool(first and first["within"]),
-                "calls_to_within": close_first["calls_after"] if close_first else None,
-                "calls_spent": call.calls, "iterations_done": iteration, "attempts": attempts,
-                "gl_own_stop": gl_own_stop, "timed_out": None, "wall_s": round(time.perf_counter() - t0, 2)}
-
-    def save() -> None:
-        if progress:
-            Path(progress).write_text(json.dumps(result(), default=float))
+    def result() -> dict:                              # good: a confirmed set within IDENTIFIED_WITHIN of the truth
+        return it.result(t0, confirmed_within=bool(it.first and it.first["within"]),
+                         calls_to_within=it.good["calls_after"] if it.good else None)
+    save = it.saver(progress, result)
 
     def stats(reps):
         return {m.label: measurement_stats(reps, m, scatter.get(m.label, 0.0)) for m in ms}
-    while call.calls + cfg["num_samples"] <= cap:
-        save()
-        with redirect_stdout(io.StringIO()):
-            own_stop = calibration.run_one_iteration()
-        if own_stop:
-            gl_own_stop = gl_own_stop or {"iteration": iteration, "calls": call.calls}
-            calibration.increase_curr_iter()           # run_one_iteration leaves curr_iter alone when it stops
-        iteration += 1
-        system = calibration.system
-        if cfg["best"] == "posterior_mean":
-            mu_s, mu_r = (float(v) for v in system.estimated_params[-1])
-            reps = []
-        else:
-            i = int(np.argmax(calibration.inference.posterior))
-            mu_s, mu_r = (float(v) for v in system.param_data[i])
-            reps = [last[i]]                           # its own evaluation is its first replicate
-        x = call.coded_point(mu_s, mu_r)
+    for mu_s, mu_r, reps, x in it.best_sets(save):
         p = {"static_friction": mu_s, "rolling_friction": mu_r}
-        if any(same_point(x, t) for t in tried):
-            attempts.append({"iteration": iteration, "params": p, "verdict": "already tried",
-                             "calls_after": call.calls})
-            continue
-        tried.append(x)
-        v = joint_verdict(stats(reps), ms, std) if reps else "replicate"
-        while v == "replicate" and call.calls < cap:
-            reps.append(call(mu_s, mu_r))
-            v = joint_verdict(stats(reps), ms, std)
+        v = it.replicate(mu_s, mu_r, reps, lambda r: joint_verdict(stats(r), ms, std))
         st = stats(reps)
         coded = dict(zip(study.factor_keys, x))
         dist = distance(study, coded, label)
         full = physical(study, x)
-        att = {"iteration": iteration, "params": p, "coded": {k: round(coded[k], 6) for k in FREE}, "verdict": v,
+        att = {"iteration": it.iteration, "params": p, "coded": {k: round(coded[k], 6) for k in FREE}, "verdict": v,
                "replicates": len(reps), "measurements": {lab: {"mean": s.mean, "se": s.se, "n": s.n}
                                                          for lab, s in st.items()},
                "wall_min": st[ms[0].label].wall_min, "distance_from_truth_coded": dist,
                "within": dist["euclidean"] <= IDENTIFIED_WITHIN, "true_angle_deg": oracles.true_angle(full),
                "true_depth_dp": oracles.true_depth(full), "true_wall": oracles.true_wall(full),
                "calls_after": call.calls}
-        attempts.append(att)
-        if v == "confirmed":
-            first = first or att
-            if att["within"]:
-                close_first = att
-                break
+        if it.record(att, att["within"]):
+            break
     save()
     return result()
 
 
-def _child(args, progress, out):
-    Path(out).write_text(json.dumps(grainlearning_to_confirmed(*args, progress=progress), default=float))
-
-
-def run_isolated(args: tuple, limit_s: float) -> dict:
-    """grainlearning_to_confirmed in a child process stopped after ``limit_s`` s (GrainLearning's GMM resampling
-    can ask for ever more points inside one compiled call: bench/calibration/README.md); a stopped run keeps its
-    last finished iteration and says why in ``timed_out``."""
-    ctx = multiprocessing.get_context("fork")
-    with tempfile.TemporaryDirectory() as td:
-        prog, out = Path(td) / "progress.json", Path(td) / "result.json"
-        p = ctx.Process(target=_child, args=(args, str(prog), str(out)))
-        p.start()
-        p.join(limit_s)
-        if p.is_alive():
-            p.terminate()
-            p.join()
-            r = json.loads(prog.read_text()) if prog.exists() else {
-                "reached": False, "calls": 0, "iterations": 0, "confirmed": None, "confirmed_within": False,
-                "calls_to_within": None, "calls_spent": 0, "iterations_done": 0, "attempts": [], "gl_own_stop": None}
-            r["timed_out"] = (f"stopped after {limit_s:g} s wall in iteration {r['iterations_done'] + 1}'s "
-                              f"GrainLearning step, {r['calls_spent']} calls spent")
-            r["wall_s"] = limit_s
-            return r
-        if not out.exists():
-            raise RuntimeError(f"GrainLearning run {args[1:4]}: the child died (exit code {p.exitcode})")
-        return json.loads(out.read_text())
+EMPTY = {"reached": False, "calls": 0, "iterations": 0, "confirmed": None, "confirmed_within": False,
+         "calls_to_within": None, "calls_spent": 0, "iterations_done": 0, "attempts": [], "gl_own_stop": None}
 
 
 def _median(v: list) -> float | None:
@@ -392,7 +277,8 @@ def gl_command(a) -> int:
             for v in variants:
                 args = (str(work / "studies" / "drum_depth" / label), "drum_depth", label, int(seed),
                         glb.settings_of(v), a.cap, scatter)
-                r = run_isolated(args, a.time_limit)
+                r = glb.run_isolated(grainlearning_to_confirmed, args, a.time_limit, EMPTY,
+                                     f"{label} seed {seed} {v}")
                 r["scatter_used"] = scatter
                 gl[v].setdefault(label, {})[seed] = r
                 print(f"[bench-joint] GrainLearning {v} {label} seed {seed}: "
@@ -483,13 +369,10 @@ def markdown_tables(res: dict) -> str:
     variants = list(res["grainlearning"]["settings"])
     lim = res["identified_within_coded"]
 
+    import grainlearning_bench as glb
+
     def gl_cell(r):
-        if not r["reached"]:
-            return f"not reached ({r['calls']}{', timeout' if r.get('timed_out') else ''})"
-        if r["confirmed_within"]:
-            return f"{r['calls']}"
-        w = r["calls_to_within"]
-        return f"{r['calls']}* ({w if w is not None else 'none'})"
+        return glb.gl_cell(r, "confirmed_within", "calls_to_within")
     head = ["truth", "seed", "loop: calls to its set", "new", "identified", "distance (coded)"] + [
         f"GL {v}" for v in variants]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 2 + "---:|" * (len(head) - 2)]

@@ -21,25 +21,11 @@ batch=${BATCH:-2}
 cap=${CAP:-400}
 out=${OUT:-bench/calibration/results.json}
 work=$(realpath -m "${WORK:-/tmp/calibration_bench}")
-case "$(realpath -m "$venv")/" in "$root"/*) echo "bench-calibration: VENV=$venv is inside the repository; put it outside" >&2; exit 2;; esac
-if ! "$venv/bin/python" -c 'import grainlearning' 2>/dev/null; then
-  echo "bench-calibration: making the bench venv $venv (python3 -m venv --system-site-packages; pip install grainlearning)"
-  /usr/bin/python3 -m venv --system-site-packages "$venv"
-  nice -n 5 "$venv/bin/pip" install -q grainlearning
-fi
-rm -rf "$work/ours" "$work/src"
+. bench/calibration/common.sh
+ensure_venv bench-calibration "$venv"
+rm -rf "$work/ours"
 mkdir -p "$work/ours"
-src=$root
-export CALIBRATION_BENCH_SRC=
-if [ -n "${LOOP_REV:-}" ]; then
-  rev=$(git rev-parse --short "$LOOP_REV")
-  mkdir -p "$work/src"
-  git archive "$rev" analysis tests/synthetic studies/acerola_ccd/study.toml studies/acerola_ccd/table2.csv \
-    studies/acerola_ccd/clump_template.json | tar -x -C "$work/src"
-  src="$work/src"
-  export CALIBRATION_BENCH_SRC="$src" CALIBRATION_BENCH_SRC_DESC="git archive of commit $rev"
-  echo "bench-calibration: the loop from commit $rev ($src)"
-fi
+loop_source bench-calibration "$work"
 rm -rf "$work/ours_one"
 for o in ${oracles//,/ }; do
   for s in ${seeds//,/ }; do

@@ -27,27 +27,12 @@ cap=${CAP:-400}
 variants=${VARIANTS:-documented,samples_10,samples_6_dlogd}
 out=${OUT:-bench/calibration/results_joint.json}
 work=$(realpath -m "${WORK:-/tmp/calibration_bench_joint}")
-case "$(realpath -m "$venv")/" in "$root"/*) echo "bench-calibration-joint: VENV=$venv is inside the repository; put it outside" >&2; exit 2;; esac
-if ! "$venv/bin/python" -c 'import grainlearning' 2>/dev/null; then
-  echo "bench-calibration-joint: making the bench venv $venv (python3 -m venv --system-site-packages; pip install grainlearning)"
-  /usr/bin/python3 -m venv --system-site-packages "$venv"
-  nice -n 5 "$venv/bin/pip" install -q grainlearning
-fi
+. bench/calibration/common.sh
+ensure_venv bench-calibration-joint "$venv"
 keep=${KEEP:-}
 [ -n "$keep" ] || rm -rf "$work/ours" "$work/studies"
 mkdir -p "$work/ours"
-src=$root
-export CALIBRATION_BENCH_SRC=
-if [ -n "${LOOP_REV:-}" ]; then
-  rev=$(git rev-parse --short "$LOOP_REV")
-  rm -rf "$work/src"
-  mkdir -p "$work/src"
-  git archive "$rev" analysis tests/synthetic studies/acerola_ccd/study.toml studies/acerola_ccd/table2.csv \
-    studies/acerola_ccd/clump_template.json | tar -x -C "$work/src"
-  src="$work/src"
-  export CALIBRATION_BENCH_SRC="$src" CALIBRATION_BENCH_SRC_DESC="git archive of commit $rev"
-  echo "bench-calibration-joint: the loop from commit $rev ($src)"
-fi
+loop_source bench-calibration-joint "$work"
 bench=$root/bench/calibration/joint_bench.py
 pypath="$src:/usr/lib/x86_64-linux-gnu/yade-double/py"
 runs=()

@@ -114,3 +114,29 @@ def test_clump_on_wall_follows_its_kappa_while_sticking_dominates():
         assert row["kappa"] == pytest.approx(4.90, abs=0.01)
         assert row["e_n"] == pytest.approx(e, abs=0.025)
         assert _python("clump_wall", e, 0.5, 1.0, "yade")["e_t"] == pytest.approx(row["e_t"], abs=0.06)
+
+
+@pytest.mark.parametrize("e,mu,psi", [(0.2, 0.5, 12.0), (0.8, 0.8, 12.0), (0.5, 0.5, 3.0), (0.2, 0.8, 1.0)])
+def test_sliding_damping_engine_is_the_damping_on_top_ordering(e, mu, psi):
+    """YADE with the drum's sliding-damping engine (preset tangential_damping = 'always') reproduces the pure-Python
+    ``damping_on_top`` ordering on the sphere-wall impact, from full sliding to mostly sticking: the engine's
+    -cs v_s, cs = 2 betas sqrt(m* ks), lands on the same steps with the same sign. Tolerance 1e-6 as for YADE's
+    own ordering (measured agreement to the 6th printed digit)."""
+    row = oi.run("sphere_wall", e, mu, psi, tangential_damping="always")
+    py = _python("sphere_wall", e, mu, psi, "damping_on_top")
+    assert py["e_n"] == pytest.approx(row["e_n"], abs=1e-6)
+    assert py["e_t"] == pytest.approx(row["e_t"], abs=1e-6)
+    assert py["kinetic_lost"] == pytest.approx(row["kinetic_lost"], rel=1e-6)
+    assert py["shear_damping"] == pytest.approx(row["shearDampDissip"], rel=1e-6)
+
+
+def test_sliding_damping_makes_full_sliding_friction_depend_on_e():
+    """In full sliding (psi 12, mu 0.8) the engine adds a friction-like impulse that falls with e (betas falls with
+    e): J_t/(mu J_n) exceeds YADE's own by more at e 0.2 than at e 0.8 (the integrator: 3.6 and 2.3 against YADE's
+    1.97, whose first sticking steps carry the excess at this fine step, and 1.00)."""
+    ratio = {}
+    for e in (0.2, 0.8):
+        ratio[e] = oi.run("sphere_wall", e, 0.8, FULL_SLIDING_PSI, tangential_damping="always")["effective_friction"] / 0.8
+    assert oi.run("sphere_wall", 0.8, 0.8, FULL_SLIDING_PSI)["effective_friction"] / 0.8 == pytest.approx(1.0, abs=0.01)
+    assert ratio[0.8] > 1.5
+    assert ratio[0.2] > ratio[0.8] + 0.5

@@ -121,6 +121,21 @@ class Counter:
         return oracle_evaluation(self.study, self.oracle, f"gl{self.calls:03d}", x, self.seed * 100003 + self.calls)
 
 
+def simulator(call: Counter, last: list, observe):
+    """GrainLearning's simulator callback: ``call`` at each of the iteration's samples, their evaluations kept in
+    ``last`` (in sample order), their observables ``observe(evaluation)`` (a tuple, zeros for a failed call) given
+    to GrainLearning as (num_obs, 1) arrays."""
+    def run_sim(calib):
+        last.clear()
+        data = []
+        for mu_s, mu_r in calib.system.param_data:
+            e = call(float(mu_s), float(mu_r))
+            last.append(e)
+            data.append(np.array([[v] for v in observe(e)]))
+        calib.system.set_sim_data(data)
+    return run_sim
+
+
 def bayesian_calibration(cfg: dict, seed: int, box: list, obs_names: list, obs_data: list, sim_name: str,
                          run_sim) -> object:
     """GrainLearning's BayesianCalibration of the two frictions over ``box`` with these observables (each weighted
@@ -249,15 +264,7 @@ def grainlearning_to_confirmed(study, oracle_name: str, seed: int, variant: str,
     call = Counter(study, oracle_name, seed)
     last: list[Evaluation] = []               # this iteration's evaluations, in sample order
 
-    def run_sim(calib):
-        last.clear()
-        data = []
-        for mu_s, mu_r in calib.system.param_data:
-            e = call(float(mu_s), float(mu_r))
-            last.append(e)
-            a, w = (e.angle, e.wall) if e.ok else (0.0, 0.0)
-            data.append(np.array([[a], [w]]))          # (num_obs, num_steps) = (2, 1)
-        calib.system.set_sim_data(data)
+    run_sim = simulator(call, last, lambda e: (e.angle, e.wall) if e.ok else (0.0, 0.0))
 
     calibration = bayesian_calibration(cfg, seed, call.box(), ["angle_deg", "wall_ratio"], [[std.target], [1.0]],
                                        f"bench_{oracle_name}", run_sim)

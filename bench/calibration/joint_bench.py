@@ -209,15 +209,7 @@ def grainlearning_to_confirmed(study_dir: str, oracle_name: str, label: str, see
     call = glb.Counter(study, oracle_name, seed, joint=True)
     last: list[JointEvaluation] = []
 
-    def run_sim(calib):
-        last.clear()
-        data = []
-        for mu_s, mu_r in calib.system.param_data:
-            e = call(float(mu_s), float(mu_r))
-            last.append(e)
-            a, d, w = (e.angle, e.value(DEPTH)[0], e.wall) if e.ok else (0.0, 0.0, 0.0)
-            data.append(np.array([[a], [d], [w]]))     # (num_obs, num_steps) = (3, 1)
-        calib.system.set_sim_data(data)
+    run_sim = glb.simulator(call, last, lambda e: (e.angle, e.value(DEPTH)[0], e.wall) if e.ok else (0.0, 0.0, 0.0))
 
     target = {m.observable: m.value for m in ms}
     calibration = glb.bayesian_calibration(cfg, seed, call.box(), ["angle_deg", DEPTH, "wall_ratio"],

@@ -20,8 +20,9 @@ import shutil
 import signal
 import socket
 import subprocess
-import time
 from pathlib import Path
+
+from conftest import wait_for
 
 DAEMONS = ("munged", "slurmctld", "slurmd")
 CLIENTS = ("sbatch", "squeue", "sinfo", "scontrol", "scancel")
@@ -198,14 +199,7 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
             self.stop()
             raise
 
-    @staticmethod
-    def _wait(pred, timeout: float, step: float = 0.1) -> bool:
-        t_end = time.time() + timeout
-        while time.time() < t_end:
-            if pred():
-                return True
-            time.sleep(step)
-        return bool(pred())
+    _wait = staticmethod(wait_for)
 
     def node_idle(self) -> bool:
         for name, p in self.procs.items():

@@ -44,6 +44,7 @@ from analysis.study.preflight import preflight
 from analysis.study.definition import load_study, Study
 from analysis.study.jobtable import named_run_row
 from analysis.study.request import Preset
+from analysis.study.schema import is_int, is_number
 
 RUN_BASE = 700            # calibNN: run id 700 + NN
 PREFIX = "calib"
@@ -82,7 +83,7 @@ def load_oracle(spec: str) -> Callable:
 
 def _oracle_number(call: str, r: dict, key: str, positive: bool = False, unit: bool = False) -> float:
     v = r.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if not is_number(v):
         raise InputError(f"{call}: '{key}' = {v!r} is not a number")
     v = float(v)
     if math.isnan(v):
@@ -183,7 +184,7 @@ def calibrate_with_oracle(study_dir: str, oracle_spec: str, out_dir: str, budget
 
     if n_sets is None:
         n_sets = int(study.calibration["n_sets"])
-    if isinstance(n_sets, bool) or not isinstance(n_sets, int) or not 1 <= n_sets <= 9:
+    if not is_int(n_sets) or not 1 <= n_sets <= 9:
         raise InputError(f"--sets {n_sets!r}: must be an integer in 1..9")
     cal = make_calibrator(study, space, std, n_sets, evaluate, seed, initial,
                           lambda s: print(s, file=out, flush=True))
@@ -453,7 +454,7 @@ def resumed_state(study: Study, runs_dir: Path, space: Space, measure: float, se
 
 def _check_counts(batch: int, threads: int, budget: int) -> None:
     require_counts(batch=batch, threads=threads)
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
+    if not is_int(budget) or budget < 0:
         raise InputError(f"--budget {budget!r}: must be an integer >= 0")
 
 

@@ -9,7 +9,6 @@ the resolved preset's digest (analysis.study.request), which the drum checks aga
 """
 from __future__ import annotations
 
-import math
 import os
 import re
 from pathlib import Path
@@ -21,6 +20,7 @@ from analysis.errors import InputError
 from analysis.study.definition import check_range
 from analysis.study.request import Preset
 from analysis.study.run_files import write_text_atomic
+from analysis.study.schema import is_finite, is_int
 
 PARAM_COLUMNS = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                  "interface_energy", "poisson_ratio")
@@ -41,7 +41,7 @@ def quote_name(value: str, what: str = "name") -> str:
 
 def number_cell(value: Any, what: str) -> str:
     """repr of a finite int/float, checked against the number pattern."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite(value):
         raise InputError(f"job table {what}: {value!r} is not a finite number")
     cell = repr(int(value)) if isinstance(value, int) else repr(float(value))
     if not NUMBER_RE.match(cell):
@@ -72,7 +72,7 @@ def _preset_cells(preset: Preset) -> dict[str, str]:
 def jobtable_rows(study, design: pd.DataFrame, preset: Preset, threads: int = 1,
                   study_ref: str | None = None) -> list[dict[str, str]]:
     """Rows (column -> cell text) for the design's runs of the resolved ``preset``; physical values in SI."""
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+    if not is_int(threads) or threads < 1:
         raise InputError(f"job table --threads: {threads!r} must be an integer >= 1")
     ref = study_ref if study_ref is not None else os.path.relpath(study.directory)
     rows = []

@@ -26,6 +26,9 @@ DEFAULTS: dict[str, object] = {k: spec.default for k, spec in schema.PRESET_KEYS
 # (pipeline._stale_reason) and a change of hold or demand sets it aside. object_rolling_every = the hold;
 # object_rolling_demand_every = None when the demand is recomputed with every torque (demand = hold), else the demand.
 RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}
+# Keys added to the schema after runs were committed, each with its default, the behaviour those runs had: at that
+# default a key is left out of the settings digest (request.digest_of), so that the committed runs stay current.
+ADDED_KEYS = {"tangential_damping": "stick"}
 
 
 def recorded_rolling_keys(hold: int, demand: int) -> dict:
@@ -94,8 +97,7 @@ def preset_settings(study: Study, name: str) -> dict:
 
 def check_measure_time(measure_time) -> None:
     """InputError unless ``measure_time`` is a finite number of simulated seconds >= 0 (0: the preset's window)."""
-    if isinstance(measure_time, bool) or not isinstance(measure_time, (int, float)) \
-            or not math.isfinite(measure_time) or measure_time < 0:
+    if not schema.is_finite(measure_time) or measure_time < 0:
         raise InputError(f"measure time {measure_time!r}: must be a number of simulated seconds >= 0 (0: the preset's)")
 
 
@@ -167,7 +169,7 @@ def validate_params(params: dict, where: str = "run parameters") -> None:
         if k not in params:
             raise InputError(f"{where}: missing parameter '{k}'")
         v = params[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if not schema.is_finite(v):
             raise InputError(f"{where}: {k} = {v!r} is not a finite number")
         check_range(f"{where}", k, v)
 

@@ -26,7 +26,7 @@ import pandas as pd
 
 from analysis.errors import InputError
 from analysis.study.definition import Study
-from analysis.study.presets import preset_settings
+from analysis.study.presets import ADDED_KEYS, preset_settings
 from analysis.study.run_files import write_text_atomic
 
 PRESET_FILE = "preset.json"
@@ -34,8 +34,10 @@ PRESET_FILE_SCHEMA = 1
 
 
 def digest_of(settings: Mapping[str, Any]) -> str:
-    """sha256 (hex) of the canonical JSON of ``settings``: keys sorted, no spaces, no NaN."""
-    text = json.dumps(dict(settings), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    """sha256 (hex) of the canonical JSON of ``settings``: keys sorted, no spaces, no NaN; a key added after runs
+    were committed (presets.ADDED_KEYS) is left out at its default."""
+    own = {k: v for k, v in settings.items() if k not in ADDED_KEYS or v != ADDED_KEYS[k]}
+    text = json.dumps(own, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

@@ -137,3 +137,14 @@ def test_every_committed_run_is_of_its_preset_as_resolved(study_name, preset):
         changed = sorted(k for k in resolved.settings if k in ran_with and ran_with[k] != resolved.settings[k]
                          and (own_window or k not in MEASURING_WINDOW))
         assert not changed, (path, changed)
+
+
+def test_a_key_added_later_leaves_the_digest_alone_at_its_default_only():
+    """tangential_damping came after runs were committed: at its default ('stick', YADE's law alone, what those runs
+    ran) the digest is the one without the key; the other value ('always') is another digest."""
+    s = preset_settings(STUDY, "paper_eq7")
+    assert s["tangential_damping"] == "stick"
+    without = {k: v for k, v in s.items() if k != "tangential_damping"}
+    assert digest_of(s) == digest_of(without)
+    assert digest_of({**s, "tangential_damping": "always"}) != digest_of(s)
+    assert preset_settings(STUDY, "paper_eq7_slipdamp")["tangential_damping"] == "always"

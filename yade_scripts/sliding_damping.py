@@ -16,7 +16,7 @@ clump members carry their clump's mass in the drum) and v_s = ``geom.shearInc`` 
 to their clump in NewtonIntegrator).
 
 Run by a PyRunner every step between the InteractionLoop and NewtonIntegrator (``install``); the walk over the
-real interactions in Python is its cost (bench: ``python3 -m yade_scripts.sliding_damping --bench``). Holds no
+real interactions in Python is its cost (bench/speed/sliding_damping_cost.py). Holds no
 state a checkpoint must keep: the masses are read again when the scene or its body count changes. SI units.
 """
 from __future__ import annotations

@@ -26,7 +26,7 @@ import numpy as np
 import yade.config
 from yade import InteractionLoop, O, PyRunner, Vector3
 
-from yade_scripts import drum_run
+from yade_scripts import drum_run, sliding_damping
 from yade_scripts.oblique_impact import machine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,9 +80,11 @@ def _energies(clumps, omega: float) -> dict:
     return {"kinetic": ke, "potential": pe, "rel_trans_per_clump": rel_t / n, "rel_rot_per_clump": rel_r / n}
 
 
-def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW) -> dict:
+def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tangential_damping: str = "stick") -> dict:
+    """One level; ``tangential_damping`` 'always': with the sliding-damping engine (its dissipation a fifth share)."""
     params = dict(PARAMS, restitution=e)
     dr = drum_run.DrumRun(params, str(ROOT / "studies/acerola_ccd"), "smoke", str(Path(workdir) / f"e{e}"), SEED)
+    dr.preset = dict(dr.preset, tangential_damping=tangential_damping)
     dr.build()
     law = next(en for en in O.engines if isinstance(en, InteractionLoop)).lawDispatcher.functors[0]
     O.trackEnergy = True
@@ -99,6 +101,7 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW) -> d
     trackers = ("normDampDissip", "shearDampDissip", "frictionDissipation")
     before = {k: getattr(law, k) for k in trackers}
     e0 = _energies(dr.clumps, dr.omega)
+    sliding_damping.engine().take_stats()
     O.engines = O.engines + [PyRunner(command="import yade_scripts.dense_flow_energy as d; d._tick()", iterPeriod=TICK_EVERY)]
     t_wall = time.time()
     n = max(1, int(window / O.dt))
@@ -110,12 +113,15 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW) -> d
     span = (n // 10) * 10 * O.dt
     out = {k: getattr(law, k) - before[k] for k in trackers}
     out["rolling"] = _ACC["rolling"]
+    if tangential_damping == "always":
+        trackers = trackers + ("sliding_damping",)
+        out["sliding_damping"] = sliding_damping.engine().take_stats()["dissipated_J"]
     out["wall_work"] = _ACC["wall_work"]
     out["delta_kinetic"] = e1["kinetic"] - e0["kinetic"]
     out["delta_potential"] = e1["potential"] - e0["potential"]
     out["dissipated_by_balance"] = out["wall_work"] - out["delta_kinetic"] - out["delta_potential"]
     tracked = sum(out[k] for k in trackers) + out["rolling"]
-    return {"e": e, "window_s": span, "samples": _ACC["samples"], "dt": O.dt, "wall_time_s": round(time.time() - t_wall, 1),
+    return {"e": e, "tangential_damping": tangential_damping, "window_s": span, "samples": _ACC["samples"], "dt": O.dt, "wall_time_s": round(time.time() - t_wall, 1),
             "energies_J": out, "tracked_over_balance": tracked / out["dissipated_by_balance"],
             "shares_of_balance": {k: out[k] / out["dissipated_by_balance"] for k in trackers + ("rolling",)},
             "power_W": out["dissipated_by_balance"] / span,
@@ -130,6 +136,8 @@ def main(argv=None) -> int:
     ap.add_argument("--e", type=float, action="append", help="restitution level(s) to run (default: all three)")
     ap.add_argument("--spin", type=float, default=SPIN, help=f"simulated s of rotation before the window (default {SPIN})")
     ap.add_argument("--window", type=float, default=WINDOW, help=f"simulated s of the measuring window (default {WINDOW})")
+    ap.add_argument("--tangential-damping", choices=("stick", "always"), default="stick",
+                    help="'always': with the sliding-damping engine (preset key tangential_damping)")
     ap.add_argument("--merge", type=Path, nargs="+", help="merge these outputs (one level each) into --out, run nothing")
     args = ap.parse_args(argv)
     for name in ("spin", "window"):
@@ -147,7 +155,7 @@ def main(argv=None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for e in args.e or E_LEVELS:
-            rows.append(run(e, tmp, args.spin, args.window))
+            rows.append(run(e, tmp, args.spin, args.window, args.tangential_damping))
             print(f"dense_flow_energy: e = {e}: {rows[-1]['shares_of_balance']}", flush=True)
     data = {"about": "energy budget of the smoke drum's dense flow by restitution (yade_scripts.dense_flow_energy; "
                      "docs/contact_model.md section 8.1)",

@@ -151,7 +151,8 @@ def figure(rec: dict, path: str | Path) -> str:
             dx = 0.12 * (k + 1)
             ax.errorbar([xs[q["run"]] + dx for q in c["per_point"]], [q["residual_after"] for q in c["per_point"]],
                         yerr=[q["change_se"] for q in c["per_point"]], fmt="o", capsize=3, label=c["preset"])
-        ax.set_xticks(range(len(runs)), [f"run {r}" for r in runs])
+        ax.set_xticks(range(len(runs)), [str(r) for r in runs])
+        ax.set_xlabel("design run")
     ax.set_ylabel("YADE - EDEM angle (deg)")
     ax.set_title("Loop screen: residual at the decisive points")
     if runs:

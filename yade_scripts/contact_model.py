@@ -364,20 +364,26 @@ def object_rolling_step(mu_r: float, hold: int, demand: int, cap: str = "stop") 
     return _engine(mu_r, hold, demand, cap).step(O.dt)
 
 
-def install_engine(settings: dict, mu_r: float) -> PyRunner:
-    """The engine's PyRunner (label 'object_rolling', iterPeriod = hold) in O.engines, right after the
-    InteractionLoop; a scene that has one already (a checkpoint) keeps it, with its command and period set from
-    these settings (its schedule, iterLast, is the scene's). Returns it."""
-    command, hold = rolling_command(settings, mu_r), rolling_intervals(settings)[0]
+def runner_after_interaction_loop(label: str, command: str, period: int) -> PyRunner:
+    """The PyRunner ``label`` running ``command`` every ``period`` steps right after the InteractionLoop, where an
+    engine adding contact forces or torques must sit (before NewtonIntegrator integrates them); a scene that has one
+    already (a checkpoint) keeps it, with this command and period (its schedule, iterLast, is the scene's)."""
     for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == "object_rolling":
-            e.command, e.iterPeriod = command, hold
+        if isinstance(e, PyRunner) and e.label == label:
+            e.command, e.iterPeriod = command, period
             return e
-    runner = PyRunner(command=command, iterPeriod=hold, label="object_rolling")
+    runner = PyRunner(command=command, iterPeriod=period, label=label)
     engines = O.engines
     at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
     O.engines = engines[:at] + [runner] + engines[at:]
     return runner
+
+
+def install_engine(settings: dict, mu_r: float) -> PyRunner:
+    """The engine's PyRunner (label 'object_rolling', iterPeriod = hold) in O.engines, right after the
+    InteractionLoop (runner_after_interaction_loop). Returns it."""
+    return runner_after_interaction_loop("object_rolling", rolling_command(settings, mu_r),
+                                         rolling_intervals(settings)[0])
 
 
 def ensure_engine(settings: dict, mu_r: float) -> ObjectRolling:

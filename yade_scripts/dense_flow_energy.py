@@ -121,7 +121,8 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tang
     out["delta_potential"] = e1["potential"] - e0["potential"]
     out["dissipated_by_balance"] = out["wall_work"] - out["delta_kinetic"] - out["delta_potential"]
     tracked = sum(out[k] for k in trackers) + out["rolling"]
-    return {"e": e, "tangential_damping": tangential_damping, "window_s": span, "samples": _ACC["samples"], "dt": O.dt, "wall_time_s": round(time.time() - t_wall, 1),
+    return {"e": e, "tangential_damping": tangential_damping, "window_s": span, "samples": _ACC["samples"], "dt": O.dt,
+            "wall_time_s": round(time.time() - t_wall, 1),
             "energies_J": out, "tracked_over_balance": tracked / out["dissipated_by_balance"],
             "shares_of_balance": {k: out[k] / out["dissipated_by_balance"] for k in trackers + ("rolling",)},
             "power_W": out["dissipated_by_balance"] / span,

@@ -11,7 +11,7 @@ import sys
 import time
 
 import numpy as np
-from yade import InteractionLoop, O, PyRunner
+from yade import O
 
 from analysis.study import frames as frames_mod
 from analysis.study import run_files
@@ -118,9 +118,8 @@ class DrumRun:
         jkr_cohesion.configure_scene(w, effective_modulus(e, p["poisson_ratio"], e, p["poisson_ratio"]),
                                      r / 2, 2 * r, hysteresis)
         jkr_cohesion.reset_engines()
-        at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
         cmd = f"import yade_scripts.jkr_cohesion as _jc; _jc.jkr_step({w!r}, {hysteresis!r}, 'repulsive')"
-        O.engines = O.engines[:at] + [PyRunner(command=cmd, iterPeriod=1, label="jkr_cohesion")] + O.engines[at:]
+        contact_model.runner_after_interaction_loop("jkr_cohesion", cmd, 1)
         print(f"drum: cohesion model 'jkr': w = {w:g} J/m^2 ({self.preset['jkr_work']}), "
               f"hysteresis {hysteresis}", flush=True)
 

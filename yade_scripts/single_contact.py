@@ -235,7 +235,6 @@ def jkr_scene(p: dict, w: float, hysteresis: bool = True, friction: str = "repul
     """``scene`` with the JKR engine (work of adhesion ``w`` [J/m^2]) in a PyRunner right after the
     InteractionLoop (every step), then ``record()`` if given (it sees this step's forces and the positions they
     were computed from); returns (material, wall material, the JkrCohesion engine)."""
-    from yade import InteractionLoop, PyRunner
 
     from yade_scripts import jkr_cohesion as jc
 
@@ -245,11 +244,10 @@ def jkr_scene(p: dict, w: float, hysteresis: bool = True, friction: str = "repul
     jc.reset_engines()
     eng = jc.engine(w, hysteresis, friction)
     _JKR_TICK[0] = record
-    at = next(k for k, en in enumerate(O.engines) if isinstance(en, InteractionLoop)) + 1
     cmd = f"import yade_scripts.jkr_cohesion as _jc; _jc.jkr_step({w!r}, {hysteresis!r}, {friction!r})"
     if record is not None:
         cmd += "; import yade_scripts.single_contact as _sc; _sc._jkr_tick()"
-    O.engines = O.engines[:at] + [PyRunner(command=cmd, iterPeriod=1, label="jkr")] + O.engines[at:]
+    cm.runner_after_interaction_loop("jkr", cmd, 1)
     return mat, wall, eng
 
 

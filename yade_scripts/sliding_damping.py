@@ -17,14 +17,16 @@ to their clump in NewtonIntegrator).
 
 Run by a PyRunner every step between the InteractionLoop and NewtonIntegrator (``install``); the walk over the
 real interactions in Python is its cost (bench/speed/sliding_damping_cost.py). Holds no
-state a checkpoint must keep: the masses are read again when the scene or its body count changes. SI units.
+state a checkpoint must keep: the masses and states are read again when the scene or its body count changes. SI units.
 """
 from __future__ import annotations
 
 import gc
 import math
 
-from yade import InteractionLoop, O, PyRunner
+from yade import O, PyRunner
+
+from yade_scripts import contact_model
 
 MODES = ("stick", "always")     # the preset's tangential_damping: YADE's law alone, or this engine on top
 LABEL = "sliding_damping"
@@ -37,7 +39,7 @@ class SlidingDamping:
     def __init__(self):
         self.scene = None
         self.n_bodies = -1
-        self.mass: dict = {}        # body id -> (mass [kg], dynamic)
+        self.body: dict = {}        # body id -> (mass [kg], dynamic, State)
         self.stats = dict.fromkeys(STAT_KEYS, 0)
         self.stats["dissipated_J"] = 0.0
 
@@ -45,13 +47,13 @@ class SlidingDamping:
         return self.scene is not None and self.n_bodies == len(O.bodies) and self.scene == O._sceneObj
 
     def _bind(self) -> None:
-        self.mass = {b.id: (b.state.mass, bool(b.dynamic)) for b in O.bodies if b is not None}
+        self.body = {b.id: (b.state.mass, bool(b.dynamic), b.state) for b in O.bodies if b is not None}
         self.scene, self.n_bodies = O._sceneObj, len(O.bodies)
 
     def reduced_mass(self, id1: int, id2: int) -> float:
         """The law's m* of a pair (HertzMindlin.cpp: the dynamic body's mass against a fixed one)."""
-        m1, d1 = self.mass[id1]
-        m2, d2 = self.mass[id2]
+        m1, d1, _ = self.body[id1]
+        m2, d2, _ = self.body[id2]
         if d2 and not d1:
             return m2
         if d1 and not d2:
@@ -63,7 +65,7 @@ class SlidingDamping:
         if not self.bound():
             self._bind()
         dt = O.dt
-        forces, bodies = O.forces, O.bodies
+        forces, body = O.forces, self.body
         n = n_all = 0
         dissipated = 0.0
         was_enabled = gc.isenabled()
@@ -82,9 +84,9 @@ class SlidingDamping:
                 f1 = g.shearInc * (cs / dt)           # on id1: -(-cs v_s); on id2 its opposite
                 cpt = g.contactPoint
                 forces.addF(id1, f1)
-                forces.addT(id1, (cpt - bodies[id1].state.pos).cross(f1))
+                forces.addT(id1, (cpt - body[id1][2].pos).cross(f1))
                 forces.addF(id2, -f1)
-                forces.addT(id2, (cpt - bodies[id2].state.pos).cross(-f1))
+                forces.addT(id2, (cpt - body[id2][2].pos).cross(-f1))
                 dissipated += f1.dot(g.shearInc)
                 n += 1
         finally:
@@ -125,12 +127,5 @@ def sliding_damping_step() -> int:
 def install() -> PyRunner:
     """The engine's PyRunner (label 'sliding_damping', every step) right after the InteractionLoop; a scene that
     has one (a checkpoint) keeps it. Returns it."""
-    for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == LABEL:
-            return e
-    runner = PyRunner(command="import yade_scripts.sliding_damping as _sd; _sd.sliding_damping_step()",
-                      iterPeriod=1, label=LABEL)
-    engines = O.engines
-    at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
-    O.engines = engines[:at] + [runner] + engines[at:]
-    return runner
+    return contact_model.runner_after_interaction_loop(
+        LABEL, "import yade_scripts.sliding_damping as _sd; _sd.sliding_damping_step()", 1)

@@ -31,12 +31,13 @@ import sys
 import time
 
 import yade.config
-from yade import O, InteractionLoop, PyRunner
+from yade import O
 
 from analysis.model import contact_params as cp
 from analysis.model import jkr
 from analysis.study.run_files import write_text_atomic
 
+from yade_scripts import contact_model as cm
 from yade_scripts import jkr_cohesion as jc
 
 CENTRE = dict(shear_modulus=6e6, restitution=0.5, static_friction=0.5, rolling_friction=0.125,
@@ -82,10 +83,8 @@ def load(variant):
     jc.configure_scene(W, e_star, r / 2, 2 * r, hysteresis)
     if variant == "mindlin_no_adhesion":
         return
-    engines = list(O.engines)
-    at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1
-    cmd = f"import yade_scripts.jkr_cohesion as _jc; _jc.jkr_step({W!r}, {hysteresis!r}, 'repulsive')"
-    O.engines = engines[:at] + [PyRunner(command=cmd, iterPeriod=1, label="jkr")] + engines[at:]
+    cm.runner_after_interaction_loop(
+        "jkr", f"import yade_scripts.jkr_cohesion as _jc; _jc.jkr_step({W!r}, {hysteresis!r}, 'repulsive')", 1)
 
 
 def commit() -> str:

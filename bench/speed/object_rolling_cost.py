@@ -32,7 +32,7 @@ import sys
 import time
 
 import yade.config
-from yade import O, PyRunner, InteractionLoop
+from yade import O
 
 from analysis.study.run_files import write_text_atomic
 
@@ -61,12 +61,6 @@ if unknown:
                      f"{', ' + ', '.join(OLD) if old else '; the old_* ones need OLD'})")
 
 
-def _after_interaction_loop(command: str, period: int) -> None:
-    """A PyRunner labelled object_rolling running ``command`` every ``period`` steps, right after the InteractionLoop."""
-    at = next(k for k, e in enumerate(O.engines) if isinstance(e, InteractionLoop)) + 1
-    O.engines = O.engines[:at] + [PyRunner(command=command, iterPeriod=period, label="object_rolling")] + O.engines[at:]
-
-
 def load(variant):
     """STATE with the variant's engine after the InteractionLoop; a function taking its totals since the last call."""
     O.load(state)
@@ -78,13 +72,16 @@ def load(variant):
         return cm.engine_for(settings, MU_R).take_stats
     if variant in WALK:
         settings = {"object_rolling_hold": WALK[variant], "object_rolling_demand": WALK[variant]}
-        _after_interaction_loop(f"import yade_scripts.contact_model as _cm; "
-                                f"_cm.engine_for({settings!r}, {MU_R!r}).step(O.dt, apply=False)", WALK[variant])
+        cm.runner_after_interaction_loop(
+            "object_rolling",
+            f"import yade_scripts.contact_model as _cm; _cm.engine_for({settings!r}, {MU_R!r}).step(O.dt, apply=False)",
+            WALK[variant])
         return cm.engine_for(settings, MU_R).take_stats
     if variant in OLD:
         old.bind_particles()
         command, period = OLD[variant]
-        _after_interaction_loop("import old_contact_model as _old; " + command.format(mu=MU_R), period)
+        cm.runner_after_interaction_loop("object_rolling", "import old_contact_model as _old; " + command.format(mu=MU_R),
+                                         period)
         return old.take_object_rolling_stats
     return dict
 

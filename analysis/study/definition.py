@@ -63,6 +63,15 @@ class Factor:
             (float(physical) - self.centre) / self.half_range
 
 
+def _with_columns(frame: pd.DataFrame, conversions) -> pd.DataFrame:
+    """Copy of ``frame`` with column ``dst`` = ``convert(frame[src])`` for each (src, dst, convert) whose src it has."""
+    out = frame.copy()
+    for src, dst, convert in conversions:
+        if src in out.columns:
+            out[dst] = convert(out[src].to_numpy(float))
+    return out
+
+
 @dataclass(frozen=True)
 class Study:
     """A validated study: sections of study.toml as dicts, factors as :class:`Factor`."""
@@ -112,19 +121,11 @@ class Study:
 
     def to_physical(self, coded: pd.DataFrame) -> pd.DataFrame:
         """Copy of ``coded`` with a physical column (parameter name) added for each x column."""
-        out = coded.copy()
-        for f in self.factors:
-            if f.key in out.columns:
-                out[f.name] = f.to_physical(out[f.key].to_numpy(float))
-        return out
+        return _with_columns(coded, [(f.key, f.name, f.to_physical) for f in self.factors])
 
     def to_coded(self, physical: pd.DataFrame) -> pd.DataFrame:
         """Copy of ``physical`` with the coded columns x1..xk added from the parameter-name columns."""
-        out = physical.copy()
-        for f in self.factors:
-            if f.name in out.columns:
-                out[f.key] = f.to_coded(out[f.name].to_numpy(float))
-        return out
+        return _with_columns(physical, [(f.name, f.key, f.to_coded) for f in self.factors])
 
     def table_path(self, key: str = "table2") -> Path:
         return self.directory / str(self.design[key])

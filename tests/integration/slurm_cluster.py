@@ -22,7 +22,7 @@ import socket
 import subprocess
 from pathlib import Path
 
-from conftest import wait_for
+from conftest import cmdline, wait_for
 
 DAEMONS = ("munged", "slurmctld", "slurmd")
 CLIENTS = ("sbatch", "squeue", "sinfo", "scontrol", "scancel")
@@ -70,14 +70,6 @@ def _environ_key(pid: int, key: bytes) -> bool:
             return any(v.startswith(key + b"=") for v in f.read().split(b"\0"))
     except OSError:
         return False
-
-
-def _cmd(pid: int) -> str:
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read().replace(b"\0", b" ").decode("utf-8", "replace").strip()
-    except OSError:
-        return ""
 
 
 def _alive(pid: int) -> bool:
@@ -232,7 +224,7 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
             pid = int(d)
             if pid in [p.pid for p in self.procs.values()] or \
                     (_environ_has(pid, needle) and _environ_key(pid, b"SLURM_JOB_ID")) or \
-                    (_cmd(pid).startswith("slurmstepd") and str(self.base) in self._fds(pid)):
+                    (cmdline(pid).startswith("slurmstepd") and str(self.base) in self._fds(pid)):
                 out.append(pid)
         return out
 

@@ -189,17 +189,24 @@ def _centre_run(study, preset: str, columns: dict | None = None, **env_extra) ->
     return subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
+def _finished_centre_run(study, preset: str, columns: dict | None = None) -> tuple[str, dict]:
+    """Run 27 of ``preset`` to the end (_centre_run), which must succeed: its stdout and its summary."""
+    proc = _centre_run(study, preset, columns)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
+    s = run_files.read_summary(str(study / "runs" / preset / "run27"))
+    assert s is not None and s["failure"] is None
+    return proc.stdout, s
+
+
 def test_fill_in_several_rounds_places_every_particle(tiny_run):
     """A round of random addition stops after fill_max_failures rejections; the rest is added above the
     settled bed in later rounds (the path a full 627-particle drum takes)."""
     _, folder = tiny_run
     study = folder.parents[2]
-    proc = _centre_run(study, "tinyfill")
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    rounds = [ln for ln in proc.stdout.splitlines() if ln.startswith("drum: fill round")]
+    out, s = _finished_centre_run(study, "tinyfill")
+    rounds = [ln for ln in out.splitlines() if ln.startswith("drum: fill round")]
     assert len(rounds) >= 2 and rounds[-1].split(":")[2].strip().startswith("20/20"), rounds
-    s = run_files.read_summary(str(study / "runs" / "tinyfill" / "run27"))
-    assert s is not None and s["n_particles"] == 20 and s["failure"] is None
+    assert s["n_particles"] == 20
 
 
 def test_object_rolling_model_runs_and_is_recorded(tiny_run):
@@ -208,11 +215,8 @@ def test_object_rolling_model_runs_and_is_recorded(tiny_run):
     tests/physics/test_object_rolling.py against closed forms)."""
     _, folder = tiny_run
     study = folder.parents[2]
-    proc = _centre_run(study, "tinyobject")
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    assert "rolling model 'object'" in proc.stdout
-    s = run_files.read_summary(str(study / "runs" / "tinyobject" / "run27"))
-    assert s is not None and s["failure"] is None and s["preset_settings"]["rolling_model"] == "object"
+    out, s = _finished_centre_run(study, "tinyobject")
+    assert "rolling model 'object'" in out and s["preset_settings"]["rolling_model"] == "object"
     assert s["angle"]["mean_deg"] is not None
     # the engine's record of its cap: every step an update, applied <= demanded, the share capped a fraction
     rec = s["object_rolling"]["measure"]
@@ -229,11 +233,8 @@ def test_jkr_cohesion_model_runs_and_is_recorded(tiny_run):
     plain preset's summary says 'mindlin'."""
     _, folder = tiny_run
     study = folder.parents[2]
-    proc = _centre_run(study, "tinyjkr")
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    assert "cohesion model 'jkr'" in proc.stdout
-    s = run_files.read_summary(str(study / "runs" / "tinyjkr" / "run27"))
-    assert s is not None and s["failure"] is None and s["angle"]["mean_deg"] is not None
+    out, s = _finished_centre_run(study, "tinyjkr")
+    assert "cohesion model 'jkr'" in out and s["angle"]["mean_deg"] is not None
     c = s["cohesion"]
     assert c["model"] == "jkr" and c["w"] == s["params"]["interface_energy"] == 0.06 and c["hysteresis"] is True
     n = c["engine_counts"]
@@ -248,10 +249,7 @@ def test_a_measure_time_column_sets_the_measuring_window(tiny_run):
     window it used."""
     _, folder = tiny_run
     study = folder.parents[2]
-    proc = _centre_run(study, "tinywindow", {"measure_time": "0.3"})
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    s = run_files.read_summary(str(study / "runs" / "tinywindow" / "run27"))
-    assert s is not None and s["failure"] is None
+    _, s = _finished_centre_run(study, "tinywindow", {"measure_time": "0.3"})
     assert s["preset_settings"]["measure_min_time"] == s["preset_settings"]["measure_max_time"] == 0.3
     with open(study / "runs" / "tinywindow" / "run27" / "timeseries.csv") as f:
         t = [float(r["time"]) for r in csv.DictReader(f) if r["phase"] == "measure"]
@@ -297,12 +295,10 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tiny_run):
     _, folder = tiny_run
     study = folder.parents[2]
     state = _kill_at_checkpoint(study, "tinyresume", "spinup", 0.03)
-    proc = _centre_run(study, "tinyresume")
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    assert f"resumed from {state['scene']}" in proc.stdout and "fill round" not in proc.stdout
+    stdout, s = _finished_centre_run(study, "tinyresume")
+    assert f"resumed from {state['scene']}" in stdout and "fill round" not in stdout
     out = study / "runs" / "tinyresume" / "run27"
-    s = run_files.read_summary(str(out))
-    assert s is not None and s["failure"] is None and s["angle"]["mean_deg"] is not None
+    assert s["angle"]["mean_deg"] is not None
     assert [r["iter"] for r in s["resumed_from"]] == [state["iter"]] and s["resumed_from"][0]["phase"] == "spinup"
     assert s["steps"] > state["iter"] and s["wall_time_s"] > state["wall_s"]
     # the wall split goes on from the checkpoint's (it does not restart at the resume)
@@ -329,11 +325,8 @@ def test_a_damaged_checkpoint_scene_makes_the_run_start_over(tiny_run):
     state = _kill_at_checkpoint(study, "tinydamaged", "settle", 0.0)
     scene = study / "runs" / "tinydamaged" / "run27.partial" / state["scene"]
     scene.write_bytes(scene.read_bytes()[:200])
-    proc = _centre_run(study, "tinydamaged")
-    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-1500:]
-    assert "cannot load" in proc.stdout and "starting over" in proc.stdout and "fill round 0" in proc.stdout
-    s = run_files.read_summary(str(study / "runs" / "tinydamaged" / "run27"))
-    assert s is not None and s["failure"] is None and s["resumed_from"] == []
+    out, s = _finished_centre_run(study, "tinydamaged")
+    assert "cannot load" in out and "starting over" in out and "fill round 0" in out and s["resumed_from"] == []
 
 
 def test_a_checkpoint_of_other_settings_is_not_resumed(tiny_run):

@@ -29,7 +29,7 @@ from typing import Callable
 from analysis.errors import InputError
 from analysis.paths import BATCH, DRUM, LAUNCHER, ROOT
 from analysis.study import run_check, run_files
-from analysis.study.processes import die_with_parent, try_lock, unlock
+from analysis.study.processes import die_with_parent, signal_each, try_lock, unlock
 from analysis.study.jobtable import read_jobtable, write_jobtable
 
 OURS = (BATCH, LAUNCHER, DRUM)      # what the runner starts: yade-batch, the launcher, the drum script
@@ -177,11 +177,7 @@ def stop_group(pgid: int, grace_s: float = 3.0, ours=OURS) -> int:
     ``ours``); how many there were."""
     victims = [p for p in group_members(pgid) if _ours(p, ours)]
     for sig in (signal.SIGTERM, signal.SIGKILL):
-        for p in victims:
-            try:
-                os.kill(p, sig)
-            except ProcessLookupError:
-                pass
+        signal_each(victims, sig)
         t_end = time.time() + grace_s
         while time.time() < t_end and [p for p in group_members(pgid) if p in victims]:
             time.sleep(0.05)

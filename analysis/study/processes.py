@@ -50,3 +50,12 @@ def nice_autogroup(pid: int, nice: int) -> None:
             f.write(str(int(nice)))
     except OSError:
         pass
+
+
+def signal_each(pids, sig: int) -> None:
+    """Send ``sig`` to each of ``pids``; one that has already exited is skipped."""
+    for pid in pids:
+        try:
+            os.kill(pid, sig)
+        except ProcessLookupError:
+            pass

@@ -22,6 +22,7 @@ import socket
 import subprocess
 from pathlib import Path
 
+from analysis.study.processes import signal_each
 from conftest import cmdline, wait_for
 
 DAEMONS = ("munged", "slurmctld", "slurmd")
@@ -253,11 +254,7 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
                 p.wait(timeout=5)
         left = self.processes()
         for sig in (signal.SIGTERM, signal.SIGKILL):
-            for pid in left:
-                try:
-                    os.kill(pid, sig)
-                except ProcessLookupError:
-                    pass
+            signal_each(left, sig)
             self._wait(lambda: not self.processes(), 5)
             left = self.processes()
             if not left:

@@ -81,7 +81,7 @@ def _energies(clumps, omega: float) -> dict:
 
 
 def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tangential_damping: str = "stick") -> dict:
-    """One level; ``tangential_damping`` 'always': with the sliding-damping engine (its dissipation a fifth share)."""
+    """One level; ``tangential_damping`` 'always': with the sliding-damping engine (its dissipation reported as a share of its own, "sliding_damping")."""
     params = dict(PARAMS, restitution=e)
     dr = drum_run.DrumRun(params, str(ROOT / "studies/acerola_ccd"), "smoke", str(Path(workdir) / f"e{e}"), SEED)
     dr.preset = dict(dr.preset, tangential_damping=tangential_damping)

@@ -18,7 +18,8 @@ pytestmark = pytest.mark.skipif(not os.access(LIGGGHTS, os.X_OK), reason="ligggh
 
 
 def _liggghts(folder, name):
-    subprocess.run(["nice", "-n", "19", LIGGGHTS, "-in", name, "-log", f"log.{name}", "-screen", os.devnull],
+    # at the tests' own priority: at nice 19 this test waits for every other busy test worker
+    subprocess.run([LIGGGHTS, "-in", name, "-log", f"log.{name}", "-screen", os.devnull],
                    cwd=folder, check=True, timeout=600, stdin=subprocess.DEVNULL)
 
 
@@ -54,6 +55,7 @@ def test_fill_sample_and_turn_with_the_generated_input(tmp_path):
     assert low.any() and np.mean(w) > 0
 
 
+# the driver runs LIGGGHTS at the tests' priority (nice 0), not a campaign's nice 19
 DRIVER = """
 import dataclasses, sys
 from analysis.crosscheck import liggghts_input as li, runner
@@ -63,7 +65,7 @@ case = li.make_case(load_study(ROOT / "studies" / "acerola_ccd"), 27)
 short = dict(case.settings, settle_speed=0.05, settle_max_time=0.7, spinup_min_time=0.2, spinup_max_time=0.4,
              steady_window=0.08, measure_min_time=0.12, measure_max_time=0.2)
 case = dataclasses.replace(case, n_particles=24, settings=short, insert_time=0.1)
-print(runner.run_point(case, sys.argv[1])["status"])
+print(runner.run_point(case, sys.argv[1], nice=0)["status"])
 """
 
 
@@ -114,6 +116,7 @@ def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "resumed from restart/r." in r.stdout
     s = json.loads((root / "run27" / "summary.json").read_text())
+    assert s["nice"] == 0
     assert s["resumed_from"] and s["resumed_from"][0]["step"] == ck["restart_step"]
     ts = np.loadtxt(root / "run27" / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
     assert np.all(np.diff(ts) > 0.03) and np.allclose(np.diff(ts), 0.04, atol=1e-3)   # no sample twice, none lost

@@ -18,8 +18,7 @@ DEB_PKGS := yade python3-numpy python3-pandas python3-statsmodels python3-matplo
 TEST_PKGS := slurm-wlm munge python3-vtk9 ffmpeg liggghts python3-pytest-xdist
 # make test: pytest workers (Debian's pytest-xdist), one more than the cores because many tests wait on the
 # processes they start (YADE jobs, SLURM daemons, LIGGGHTS); each test file on one worker (module fixtures such as
-# the private SLURM cluster start once); TEST_JOBS=1 for one worker. On the 2-core VM, clean clones side by side:
-# 3 workers 9:23, 4 workers 10:50 (one run each)
+# the private SLURM cluster start once); TEST_JOBS=1 for one worker (timings: docs/history.md)
 TEST_JOBS ?= $(shell echo $$(( $$(nproc 2>/dev/null || echo 2) + 1 )))
 
 .PHONY: setup setup-test test test-fast lint ccd ccd-dry ccd-status bench bench-scaling help

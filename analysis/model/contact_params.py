@@ -15,8 +15,6 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 # Rayleigh-time factor (EDEM / YADE): T_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766)
 _RAYLEIGH_A, _RAYLEIGH_B = 0.1631, 0.8766
@@ -80,6 +78,7 @@ def hertz_restitution(beta: float, clip: bool = True) -> float:
         return xp ** 1.5 + c0 * xp ** 0.25 * v if v < 0.0 else 1.0
     force_zero.terminal, force_zero.direction = True, -1
     events = [back_out, force_zero] if clip else [back_out]
+    from scipy.integrate import solve_ivp      # here: a YADE job whose convention needs no ODE does not load scipy
     sol = solve_ivp(rhs, (0.0, 200.0), [0.0, 1.0], events=events, rtol=1e-10, atol=1e-13, max_step=0.05)
     for ev in sol.y_events:
         if ev.size:
@@ -94,6 +93,7 @@ def beta_for_restitution(restitution: float) -> float:
         raise ValueError(f"restitution {restitution} outside (0, 1]")
     if restitution == 1.0:
         return 0.0
+    from scipy.optimize import brentq
     return brentq(lambda b: hertz_restitution(b, clip=True) - restitution, 0.0, 50.0, xtol=1e-10)
 
 

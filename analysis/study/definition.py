@@ -10,15 +10,17 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from analysis.errors import InputError
 from analysis.study import schema
 from analysis.study.measurements import parse_measurements
 from analysis.study.schema import FACTOR_PARAMETERS, RANGES, Ctx, check_keys, check_table, check_values
+
+if TYPE_CHECKING:                # only the annotations name pandas: a YADE job reads its study without it
+    import pandas as pd
 
 PAPER_DEFAULTS: dict[str, Any] = {k: spec.default for k, spec in schema.PAPER.keys.items()}
 

@@ -12,15 +12,16 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from analysis.errors import InputError
 from analysis.study.definition import check_range
 from analysis.study.request import Preset
 from analysis.study.run_files import write_text_atomic
 from analysis.study.schema import is_finite, is_int
+
+if TYPE_CHECKING:                # only the annotations name pandas: a one-line error needs no pandas
+    import pandas as pd
 
 PARAM_COLUMNS = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                  "interface_energy", "poisson_ratio")

@@ -20,14 +20,15 @@ import json
 import os
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Mapping
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any, Mapping
 
 from analysis.errors import InputError
 from analysis.study.definition import Study
 from analysis.study.presets import ADDED_KEYS, preset_settings
 from analysis.study.run_files import write_text_atomic
+
+if TYPE_CHECKING:                # only the annotations name pandas: a YADE job reads its request without it
+    import pandas as pd
 
 PRESET_FILE = "preset.json"
 PRESET_FILE_SCHEMA = 1

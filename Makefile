@@ -87,11 +87,12 @@ architecture:
 # ---- the study ------------------------------------------------------------
 # make ccd [STUDY=...] [PRESET=paper|smoke] [JOBS=2] [THREADS=1] [RUNS=1,5,27]
 #          [SCHEDULER=local|slurm] [PARTITION=...] [ACCOUNT=...] [DRY_RUN=1] [WAIT=1]   (docs/cluster.md)
+#          [NO_REPORT=1]: run (or resume) the runs only; the next make ccd writes the results and the report
 SCHEDULER ?= local
 CCD_ARGS = --study $(STUDY) --preset $(PRESET) --jobs $(JOBS) --threads $(THREADS) $(if $(RUNS),--runs $(RUNS)) \
 	--scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) $(if $(ACCOUNT),--account $(ACCOUNT))
 ccd: setup
-	$(PYTHON) -m analysis ccd $(CCD_ARGS) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
+	$(PYTHON) -m analysis ccd $(CCD_ARGS) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait) $(if $(NO_REPORT),--no-report)
 
 ccd-dry:
 	@$(MAKE) --no-print-directory ccd SCHEDULER=slurm DRY_RUN=1
@@ -99,13 +100,13 @@ ccd-dry:
 ccd-status:
 	$(PYTHON) -m analysis ccd $(CCD_ARGS) --status
 
-# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1] [MEASURE=s] [REFINE=k]: simulate the calibrated set(s) of the preset's surface again
+# make confirm [STUDY=...] [PRESET=...] [SETS=1] [REPLICATES=1] [MEASURE=s] [REFINE=k] [NO_REPORT=1]: simulate the calibrated set(s) of the preset's surface again
 SETS ?= 1
 REPLICATES ?= 1
 CONFIRM_ARGS = --study $(STUDY) --preset $(PRESET) --sets $(SETS) --replicates $(REPLICATES) --jobs $(JOBS) \
 	$(if $(MEASURE),--measure-time $(MEASURE)) $(if $(REFINE),--refine $(REFINE)) \
 	--threads $(THREADS) --scheduler $(SCHEDULER) $(if $(PARTITION),--partition $(PARTITION)) \
-	$(if $(ACCOUNT),--account $(ACCOUNT)) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait)
+	$(if $(ACCOUNT),--account $(ACCOUNT)) $(if $(DRY_RUN),--dry-run) $(if $(WAIT),--wait) $(if $(NO_REPORT),--no-report)
 .PHONY: confirm
 confirm: setup
 	$(PYTHON) -m analysis confirm $(CONFIRM_ARGS)

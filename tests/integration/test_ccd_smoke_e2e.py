@@ -90,7 +90,7 @@ def test_make_ccd_runs_the_design_reports_and_resumes(tmp_path):
     assert (study / "report" / PRESET / links[0].replace("flow.png", "animation.gif")).is_file()
     print(f"e2e CCD wall time {wall:.0f} s")
     stamps = {p: p.stat().st_mtime_ns for p in (study / "runs" / PRESET).glob("run*/summary.json")}
-    second = subprocess.run(["make", "-s", "ccd", f"STUDY={study}", f"PRESET={PRESET}"], cwd=ROOT,
+    second = subprocess.run(["make", "-s", "ccd", f"STUDY={study}", f"PRESET={PRESET}", "NO_REPORT=1"], cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
     assert f"28 runs, {28 - len(failed)} already finished" in second.stdout
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps     # no finished run was touched
@@ -113,6 +113,6 @@ def test_make_ccd_runs_the_design_reports_and_resumes(tmp_path):
     report = (study / "report" / PRESET / "report.md").read_text()
     conf_section = report.split("## Confirmation runs", 1)[1].split("\n## ", 1)[0]
     assert "confirm01" in conf_section and f"{summ['angle']['mean_deg']:.2f}" in conf_section
-    again = subprocess.run(["make", "-s", "confirm", f"STUDY={study}", f"PRESET={PRESET}"], cwd=ROOT,
+    again = subprocess.run(["make", "-s", "confirm", f"STUDY={study}", f"PRESET={PRESET}", "NO_REPORT=1"], cwd=ROOT,
                            capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and "1 already run, 0 to run" in again.stdout

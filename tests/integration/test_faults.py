@@ -135,7 +135,7 @@ def test_kill9_of_yade_batch_lets_running_jobs_finish(h, tiny_study, tmp_path):
     assert _summary(tiny_study, 27) is not None       # the running job finished its run
     assert rc == 1 and _summary(tiny_study, 28) is None
     kept = h.tree_hash(_runs(tiny_study) / "run27")
-    r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", timeout=120)
+    r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", "NO_REPORT=1", timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     h.assert_run_kept(_runs(tiny_study) / "run27", kept)
 
@@ -151,10 +151,11 @@ def test_kill9_of_make_stops_everything_and_rerun_completes(h, tiny_study, tmp_p
     _assert_group_gone(h, pgid)                       # yade-batch and its jobs
     assert h.wait_for(lambda: not any(os.path.exists(f"/proc/{p}") and h.cmdline(p) for p in pipeline), 10)
     assert "SIGTERM: stopped yade-batch" in (tmp_path / "a.log").read_text()
-    r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", timeout=120)
+    r = h.make("ccd", f"STUDY={tiny_study}", "PRESET=tiny", "RUNS=27,28", "NO_REPORT=1", timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "1 already finished, 1 to run" in r.stdout
     h.assert_run_kept(_runs(tiny_study) / "run27", kept)
+    assert not (tiny_study / "report" / "tiny" / "report.md").exists()   # NO_REPORT=1: the runs alone
 
 
 def test_kill9_of_the_pipeline_leftover_jobs_stopped_by_the_next(h, tiny_study, tmp_path):
@@ -315,7 +316,7 @@ def test_damaged_and_half_published_runs_are_redone_identically(h, finished, tmp
                  gzip.decompress((runs / r / "snapshot.csv.gz").read_bytes())) for r in ("run27", "run28")}
     _flip_timeseries_value(runs / "run27")
     os.replace(runs / "run28", runs / "run28.partial")
-    r = h.make("ccd", f"STUDY={study}", "PRESET=tiny", "RUNS=27,28", timeout=120)
+    r = h.make("ccd", f"STUDY={study}", "PRESET=tiny", "RUNS=27,28", "NO_REPORT=1", timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     # caught by the per-file sha256 in the summary (or, for runs written without it, the angle cross-check)
     assert ("run27: timeseries.csv: sha256 differs" in r.stdout or "run27: timeseries.csv mean angle" in r.stdout)

@@ -82,7 +82,8 @@ def test_a_full_runs_disk_is_refused_before_anything_starts(tmp_path, mounts):
     os.unlink(runs / "filler")                       # room again: the same command goes
     os.unlink(runs / "filler2")
     subprocess.run(["umount", "-l", str(runs)], check=True)
-    r = _cli("ccd", "--study", str(study), "--preset", "tiny", "--runs", "27", "--jobs", "1", "--poll", "0.5")
+    r = _cli("ccd", "--study", str(study), "--preset", "tiny", "--runs", "27", "--jobs", "1", "--poll", "0.5",
+             "--no-report")
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert run_files.read_summary(str(study / "runs" / "tiny" / "run27")) is not None
 

@@ -2,7 +2,7 @@
 
 A private single-node SLURM (tests/integration/slurm_cluster.py: generated munge key, munged, slurmctld,
 slurmd, all in a temporary folder) runs for the module and is stopped afterwards, with nothing of it left
-running. On copies of the study: the dry-run scripts; the smoke preset submitted through make, waited for
+running. On copies of the study: the dry-run scripts; the tiny preset submitted through make, waited for
 and compared with the local path on the same runs (same seed -> same summary, same results and report);
 one array task cancelled mid-run, then a resubmission that computes that run alone; bad input.
 """
@@ -190,38 +190,39 @@ def _report(study: Path, preset: str) -> list[str]:
     return [ln for ln in text.splitlines() if not re.match(r"^\| (dates|wall time, total|hosts|machine) ", ln)]
 
 
-def test_smoke_study_through_make_slurm_matches_the_local_path(slurm, tmp_path):
-    """Smoke preset, runs 27 and 1, through `make ccd SCHEDULER=slurm WAIT=1`; the same runs locally."""
+def test_tiny_study_through_make_slurm_matches_the_local_path(slurm, tmp_path):
+    """Runs 27 and 1 through `make ccd SCHEDULER=slurm WAIT=1`, then the same runs locally. The tiny preset: the
+    comparison is byte for byte, which a bigger bed would not make more telling, only slower."""
     s_study = make_study(tmp_path / "slurm_study")
     l_study = make_study(tmp_path / "local_study")
     t0 = time.time()
-    r = _make("ccd", "SCHEDULER=slurm", f"STUDY={s_study}", "PRESET=smoke", "RUNS=27,1", "WAIT=1", cluster=slurm)
+    r = _make("ccd", "SCHEDULER=slurm", f"STUDY={s_study}", "PRESET=tiny", "RUNS=27,1", "WAIT=1", cluster=slurm)
     t_slurm = time.time() - t0
     out = r.stdout + r.stderr
     assert "2 runs, 0 already finished, 2 to submit" in out and "tasks 2-3" in out, out
     m = re.search(r"collect job (\d+) ended", out)
     assert m, out
-    rc_file = s_study / "runs" / "smoke" / "logs" / f"collect-{m.group(1)}.rc"
+    rc_file = s_study / "runs" / "tiny" / "logs" / f"collect-{m.group(1)}.rc"
     assert r.returncode == int(rc_file.read_text()), out             # --wait returns the collect job's status
     assert slurm.jobs() == []                                       # array and collect ended
     t0 = time.time()
-    loc = _ccd("--study", str(l_study), "--preset", "smoke", "--runs", "27,1", "--jobs", "2", "--poll", "2")
+    loc = _ccd("--study", str(l_study), "--preset", "tiny", "--runs", "27,1", "--jobs", "2", "--poll", "2")
     t_local = time.time() - t0
     assert loc.returncode == r.returncode, loc.stdout[-2000:]
     for run in (27, 1):
-        a, b = _summary(s_study, "smoke", run), _summary(l_study, "smoke", run)
+        a, b = _summary(s_study, "tiny", run), _summary(l_study, "tiny", run)
         assert a["seed"] == b["seed"] == 20260613 + run
         assert a["angle"] == b["angle"] and a["steps"] == b["steps"] and a["status"] == b["status"]
-        assert a["job"].endswith(f"runs/smoke/slurm/jobs.table:{2 if run == 27 else 3}")
-        ra, rb = (st / "runs" / "smoke" / f"run{run:02d}" for st in (s_study, l_study))
+        assert a["job"].endswith(f"runs/tiny/slurm/jobs.table:{2 if run == 27 else 3}")
+        ra, rb = (st / "runs" / "tiny" / f"run{run:02d}" for st in (s_study, l_study))
         assert (ra / "timeseries.csv").read_bytes() == (rb / "timeseries.csv").read_bytes()
         assert gzip.decompress((ra / "snapshot.csv.gz").read_bytes()) == \
             gzip.decompress((rb / "snapshot.csv.gz").read_bytes())
-        assert (s_study / "runs" / "smoke" / "logs" / f"run{run:02d}.log").stat().st_size > 0
-    rows = _rows(s_study / "results" / "smoke" / "results.csv")
-    assert rows == _rows(l_study / "results" / "smoke" / "results.csv") and len(rows) == 28
-    assert _report(s_study, "smoke") == _report(l_study, "smoke")
-    print(f"smoke runs 27+1: SLURM {t_slurm:.0f} s, local {t_local:.0f} s")
+        assert (s_study / "runs" / "tiny" / "logs" / f"run{run:02d}.log").stat().st_size > 0
+    rows = _rows(s_study / "results" / "tiny" / "results.csv")
+    assert rows == _rows(l_study / "results" / "tiny" / "results.csv") and len(rows) == 28
+    assert _report(s_study, "tiny") == _report(l_study, "tiny")
+    print(f"tiny runs 27+1: SLURM {t_slurm:.0f} s, local {t_local:.0f} s")
 
 
 def _live(cluster) -> bool:
@@ -299,7 +300,7 @@ def test_confirm_through_slurm_runs_the_set_as_locally_and_reports_it(slurm, tmp
     assert a["run"] == 901 and a["job"].endswith("runs/tiny/slurm/confirm.table:2")
     assert (runs / "logs" / "confirm01.log").stat().st_size > 0
     assert "| confirm01 |" in (s_study / "report" / "tiny" / "report.md").read_text()
-    loc = _make("confirm", f"STUDY={l_study}", "PRESET=tiny", "JOBS=1")
+    loc = _make("confirm", f"STUDY={l_study}", "PRESET=tiny", "JOBS=1", "NO_REPORT=1")    # the run is compared
     assert loc.returncode == 0, (loc.stdout + loc.stderr)[-3000:]
     b = json.loads((l_study / "runs" / "tiny" / "confirm01" / "summary.json").read_text())
     assert a["seed"] == b["seed"] and a["angle"] == b["angle"] and a["steps"] == b["steps"]

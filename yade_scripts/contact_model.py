@@ -68,15 +68,24 @@ def rolling_stiffness(p: dict, radius: float, force_ref: float, angle_to_cap: fl
     return cp.rolling_stiffness(p["rolling_friction"], radius, force_ref, angle_to_cap, inertia, dt)
 
 
-def _ip2(p: dict, restitution_convention: str) -> Ip2_FrictMat_FrictMat_MindlinPhys:
+def damping_ratios(p: dict, restitution_convention: str) -> tuple[float, float]:
+    """(betan, betas) the Ip2 is given under convention 'paper' or 'exact' ('yade' gives YADE en/es instead)."""
     e = p["restitution"]
     if restitution_convention == "paper":
-        return Ip2_FrictMat_FrictMat_MindlinPhys(betan=paper_beta(e), betas=paper_beta(e))
+        return paper_beta(e), paper_beta(e)
     if restitution_convention == "exact":
-        return Ip2_FrictMat_FrictMat_MindlinPhys(betan=cp.beta_for_restitution(e), betas=paper_beta(e))
+        return cp.beta_for_restitution(e), paper_beta(e)
+    raise ValueError(f"restitution_convention {restitution_convention!r}: betan and betas are given under "
+                     "'paper' or 'exact' only")
+
+
+def _ip2(p: dict, restitution_convention: str) -> Ip2_FrictMat_FrictMat_MindlinPhys:
     if restitution_convention == "yade":
-        return Ip2_FrictMat_FrictMat_MindlinPhys(en=e, es=e)
-    raise ValueError(f"restitution_convention {restitution_convention!r} not in {CONVENTIONS}")
+        return Ip2_FrictMat_FrictMat_MindlinPhys(en=p["restitution"], es=p["restitution"])
+    if restitution_convention not in CONVENTIONS:
+        raise ValueError(f"restitution_convention {restitution_convention!r} not in {CONVENTIONS}")
+    betan, betas = damping_ratios(p, restitution_convention)
+    return Ip2_FrictMat_FrictMat_MindlinPhys(betan=betan, betas=betas)
 
 
 def interaction_loop(p: dict, radius: float, force_ref: float,

@@ -33,7 +33,7 @@ from analysis.model import oblique_contact as oc
 from yade_scripts import contact_model as cm
 from yade_scripts import scene as drum_scene
 from yade_scripts import single_contact as sc
-from yade_scripts import sliding_damping
+from yade_scripts import normal_damping, sliding_damping
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "studies/acerola_ccd/clump_template.json"
@@ -102,9 +102,11 @@ def _kappa(b, r_contact: np.ndarray, t: np.ndarray) -> float:
     return 1.0 + st.mass * float(t @ np.cross(inv @ np.cross(r_contact, t), r_contact))
 
 
-def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_damping: str = "stick") -> dict:
+def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_damping: str = "stick",
+          cap_normal_force: str = "total") -> dict:
     """Reset and build one case (bodies at rest); returns the ids, geometry and the pure-Python Body/Law.
-    ``tangential_damping`` 'always': with the drum's sliding-damping engine (the ordering damping_on_top)."""
+    ``tangential_damping`` 'always': with the drum's sliding-damping engine (the ordering damping_on_top);
+    ``cap_normal_force`` 'elastic': with the drum's normal-damping engine (the ordering yade_fn_el)."""
     if case not in CASES:
         raise ValueError(f"case {case!r} not in {CASES}")
     r = sc.RADIUS
@@ -128,6 +130,10 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_dampi
     if tangential_damping == "always":
         sliding_damping.install()
         sliding_damping.engine().take_stats()
+    if cap_normal_force == "elastic":
+        betan = cm.damping_ratios(p, "exact")[0]
+        normal_damping.install(betan)
+        normal_damping.engine(betan).take_stats()
     O.trackEnergy = True
     law_functor.calcEnergy = True          # the law's dissipation trackers (off by default, even with trackEnergy)
     b = O.bodies[bid]
@@ -147,11 +153,12 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_dampi
 
 
 def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction: float = DT_FRACTION,
-        record: bool = False, tangential_damping: str = "stick") -> dict:
+        record: bool = False, tangential_damping: str = "stick", cap_normal_force: str = "total") -> dict:
     """One YADE impact; returns the measured row (see the module docstring of oblique_contact for the signs).
-    With ``tangential_damping`` 'always' the row's shearDampDissip includes the sliding-damping engine's."""
+    With ``tangential_damping`` 'always' the row's shearDampDissip includes the sliding-damping engine's, with
+    ``cap_normal_force`` 'elastic' its normDampDissip is the normal-damping engine's."""
     p = sc.params(restitution=e, static_friction=mu, rolling_friction=0.0, interface_energy=0.0)
-    s = setup(case, p, dt_fraction, tangential_damping)
+    s = setup(case, p, dt_fraction, tangential_damping, cap_normal_force)
     b = O.bodies[s["id"]]
     vt = psi * vn
     b.state.vel = Vector3(vt, 0.0, -vn)
@@ -192,6 +199,8 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
     else:
         raise RuntimeError(f"{case}: the contact did not end")
     engine_damping = sliding_damping.engine().take_stats()["dissipated_J"] if tangential_damping == "always" else 0.0
+    normal_engine = (normal_damping.engine().take_stats()["dissipated_J"] if cap_normal_force == "elastic"
+                     else 0.0)
     st = b.state
     lever = s["lever"]
     u = st.vel + st.angVel.cross(Vector3(0.0, 0.0, -lever))      # the contact point's velocity
@@ -203,7 +212,7 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
            "off_plane_over_vt": math.hypot(st.vel[1], u[1]) / vt,
            "max_ft_over_mu_fn": max_ratio, "max_ft_over_mu_fn_sliding": max_ratio_sliding,
            "sliding_share": n_slide / steps,
-           "kinetic_lost": ke0 - ke1, "normDampDissip": lf.normDampDissip,
+           "kinetic_lost": ke0 - ke1, "normDampDissip": lf.normDampDissip + normal_engine,
            "shearDampDissip": lf.shearDampDissip + engine_damping,
            "frictionDissipation": lf.frictionDissipation, "shearEnergy": lf.shearEnergy,
            "shearDampDissip_while_sliding": damp_while_sliding,

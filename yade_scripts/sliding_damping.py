@@ -21,6 +21,7 @@ state a checkpoint must keep: the masses and states are read again when the scen
 """
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 
@@ -30,18 +31,47 @@ from yade_scripts import contact_model
 
 MODES = ("stick", "always")     # the preset's tangential_damping: YADE's law alone, or this engine on top
 LABEL = "sliding_damping"
-STAT_KEYS = ("calls", "contacts", "sliding", "dissipated_J")
+
+
+@contextlib.contextmanager
+def collector_off():
+    """Python's cyclic garbage collector paused (a walk over the contacts makes no cycles; the collector's passes
+    would double its cost), and restored as it was."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 class SlidingDamping:
     """The engine (see the module docstring): ``step()`` once a step, after the law."""
 
+    STAT_KEYS = ("calls", "contacts", "sliding", "dissipated_J")     # counts since the last take_stats
+
     def __init__(self):
         self.scene = None
         self.n_bodies = -1
         self.body: dict = {}        # body id -> (mass [kg], dynamic, State)
-        self.stats = dict.fromkeys(STAT_KEYS, 0)
-        self.stats["dissipated_J"] = 0.0
+        self.stats = self._no_stats()
+
+    def _no_stats(self) -> dict:
+        return {k: 0.0 if k == "dissipated_J" else 0 for k in self.STAT_KEYS}
+
+    def _count(self, **counts) -> None:
+        """One call's counts added to the totals."""
+        self.stats["calls"] += 1
+        for k, v in counts.items():
+            self.stats[k] += v
+
+    def take_stats(self) -> dict:
+        """Totals since the last call (calls, contacts walked, the engine's own counts, energy it dissipated [J]),
+        and reset them."""
+        out, self.stats = self.stats, self._no_stats()
+        out["dissipated_J"] = float(out["dissipated_J"])
+        return out
 
     def bound(self) -> bool:
         return self.scene is not None and self.n_bodies == len(O.bodies) and self.scene == O._sceneObj
@@ -60,53 +90,44 @@ class SlidingDamping:
             return m1
         return m1 * m2 / (m1 + m2)
 
-    def step(self) -> int:
-        """Add -cs v_s to every contact sliding this step; returns how many."""
+    @staticmethod
+    def push(forces, id1: int, id2: int, f1, cpt, pos1, pos2) -> None:
+        """``f1`` on body id1 and -f1 on id2 at the contact point ``cpt``, with the torque about each body's own
+        centre ``pos1``, ``pos2`` (as the law applies its force; clump members pass both to their clump)."""
+        forces.addF(id1, f1)
+        forces.addT(id1, (cpt - pos1).cross(f1))
+        forces.addF(id2, -f1)
+        forces.addT(id2, (cpt - pos2).cross(-f1))
+
+    def contacts(self):
+        """The scene's real interactions, with the body table bound to the scene first and Python's collector
+        paused while they are walked."""
         if not self.bound():
             self._bind()
-        dt = O.dt
-        forces, body = O.forces, self.body
+        with collector_off():
+            yield from O.interactions.all(True)
+
+    def step(self) -> int:
+        """Add -cs v_s to every contact sliding this step; returns how many."""
         n = n_all = 0
         dissipated = 0.0
-        was_enabled = gc.isenabled()
-        gc.disable()            # the walk makes no cycles; the collector's passes would double its cost
-        try:
-            for i in O.interactions.all(True):
-                n_all += 1
-                ph = i.phys
-                if not ph.isSliding or ph.ks <= 0.0:
-                    continue
-                id1, id2 = i.id1, i.id2
-                cs = 2.0 * ph.betas * math.sqrt(self.reduced_mass(id1, id2) * ph.ks)
-                if cs == 0.0:
-                    continue
-                g = i.geom
-                f1 = g.shearInc * (cs / dt)           # on id1: -(-cs v_s); on id2 its opposite
-                cpt = g.contactPoint
-                forces.addF(id1, f1)
-                forces.addT(id1, (cpt - body[id1][2].pos).cross(f1))
-                forces.addF(id2, -f1)
-                forces.addT(id2, (cpt - body[id2][2].pos).cross(-f1))
-                dissipated += f1.dot(g.shearInc)
-                n += 1
-        finally:
-            if was_enabled:
-                gc.enable()
-        st = self.stats
-        st["calls"] += 1
-        st["contacts"] += n_all
-        st["sliding"] += n
-        st["dissipated_J"] += dissipated
+        forces, dt = O.forces, O.dt
+        for i in self.contacts():
+            n_all += 1
+            ph = i.phys
+            if not ph.isSliding or ph.ks <= 0.0:
+                continue
+            id1, id2 = i.id1, i.id2
+            cs = 2.0 * ph.betas * math.sqrt(self.reduced_mass(id1, id2) * ph.ks)
+            if cs == 0.0:
+                continue
+            g = i.geom
+            f1 = g.shearInc * (cs / dt)           # on id1: -(-cs v_s); on id2 its opposite
+            self.push(forces, id1, id2, f1, g.contactPoint, self.body[id1][2].pos, self.body[id2][2].pos)
+            dissipated += f1.dot(g.shearInc)
+            n += 1
+        self._count(contacts=n_all, sliding=n, dissipated_J=dissipated)
         return n
-
-    def take_stats(self) -> dict:
-        """Totals since the last call (calls, contacts walked, sliding contacts damped, energy dissipated [J]),
-        and reset them."""
-        out = dict(self.stats)
-        self.stats = dict.fromkeys(STAT_KEYS, 0)
-        self.stats["dissipated_J"] = 0.0
-        out["dissipated_J"] = float(out["dissipated_J"])
-        return out
 
 
 _ENGINE: list = [None]

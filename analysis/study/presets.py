@@ -28,7 +28,7 @@ DEFAULTS: dict[str, object] = {k: spec.default for k, spec in schema.PRESET_KEYS
 RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand_every": "object_rolling_demand"}
 # Keys added to the schema after runs were committed, each with its default, the behaviour those runs had: at that
 # default a key is left out of the settings digest (request.digest_of), so that the committed runs stay current.
-ADDED_KEYS = {"tangential_damping": "stick"}
+ADDED_KEYS = {"tangential_damping": "stick", "cap_normal_force": "total"}
 
 
 def recorded_rolling_keys(hold: int, demand: int) -> dict:
@@ -86,6 +86,12 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
+    if s["cap_normal_force"] == "elastic" and s["restitution_convention"] == "yade":
+        raise InputError(f"{src}: cap_normal_force = 'elastic' takes the damping ratios given (restitution_convention "
+                         f"'exact' or 'paper'), not YADE's en/es ('yade')")
+    if s["cap_normal_force"] == "elastic" and s["cohesion_model"] == "jkr":
+        raise InputError(f"{src}: cap_normal_force = 'elastic' adds its damping to YADE's Mindlin normal force, which "
+                         f"the JKR engine replaces: use it with cohesion_model 'mindlin'")
     for a, b in (("settle_min_time", "settle_max_time"), ("spinup_min_time", "spinup_max_time"),
                  ("measure_min_time", "measure_max_time")):
         if s[a] > s[b]:

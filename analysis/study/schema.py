@@ -468,6 +468,9 @@ PRESET_KEYS = Section({   # one drum run's settings: [presets.NAME] (analysis.st
     # 'stick': YADE's law alone (tangential damping only on a sticking contact); 'always': the damping -cs v_s added to
     # sliding contacts too, outside the Coulomb cap (yade_scripts.sliding_damping; docs/contact_model.md 8)
     "tangential_damping": key(one_of("stick", "always"), default="stick"),
+    # the normal force the Coulomb cap multiplies: 'total' = YADE's law (elastic + normal damping); 'elastic' = the
+    # elastic force alone, the normal damping added after the law (yade_scripts.normal_damping; docs/contact_model.md 8)
+    "cap_normal_force": key(one_of("total", "elastic"), default="total"),
     # 'jkr': w = gamma ('eq12', pull-off Eq. 12's 3/2 pi gamma R*) or 2 gamma ('eq8')
     "jkr_work": key(one_of("eq12", "eq8"), default="eq12"),
     # 'jkr': contact made at touch, kept to delta_c (True); or the curve on approach too, no loop energy (False;

@@ -45,6 +45,8 @@ JKR = (TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]").replace("settle_mi
        .replace("settle_max_time = 0.15", "settle_max_time = 0.05").replace("spinup_min_time = 0.1", "spinup_min_time = 0.04")
        .replace("spinup_max_time = 0.2", "spinup_max_time = 0.06").replace("measure_min_time = 0.1", "measure_min_time = 0.06")
        .replace("measure_max_time = 0.14", "measure_max_time = 0.06") + 'cohesion_model = "jkr"\n')
+# the normal damping kept out of the Coulomb cap (yade_scripts/normal_damping.py), phases cut as for JKR
+CAPEL = JKR.replace("[presets.tinyjkr]", "[presets.tinycapel]").replace('cohesion_model = "jkr"', 'cap_normal_force = "elastic"')
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 QUEUED = TINY.replace("[presets.tinyrun]", "[presets.tinyqueued]")
@@ -66,7 +68,7 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + DAMAGED + WINDOW + QUEUED)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + CAPEL + DAMAGED + WINDOW + QUEUED)
     table = base / "jobs.table"
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset preset_digest study\n"
@@ -241,6 +243,20 @@ def test_jkr_cohesion_model_runs_and_is_recorded(tiny_run):
     assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
     assert n["contacts"] > n["calls"] and n["bonded"] >= n["contacts"] and n["necks"] > 0
     assert run_files.read_summary(str(folder))["cohesion"] == {"model": "mindlin"}
+
+
+def test_normal_damping_out_of_the_cap_runs_and_is_recorded(tiny_run):
+    """cap_normal_force = 'elastic' runs a whole drum run (clumps, facets, adhesion) with the normal-damping engine
+    every step (single contacts against the integrator: tests/physics/test_oblique_impact.py): its counts show it
+    walked the contacts and dissipated energy; the plain preset's summary has no such record."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    _, s = _finished_centre_run(study, "tinycapel")
+    assert s["angle"]["mean_deg"] is not None and s["preset_settings"]["cap_normal_force"] == "elastic"
+    n = s["normal_damping"]
+    assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
+    assert n["contacts"] > n["calls"] and 0 < n["clipped"] < n["contacts"] and n["dissipated_J"] > 0
+    assert "normal_damping" not in run_files.read_summary(str(folder))
 
 
 def test_a_measure_time_column_sets_the_measuring_window(tiny_run):

@@ -21,6 +21,17 @@ def _python(case, e, mu, psi, ordering, dt_fraction=oi.DT_FRACTION):
     return dict(zip(oi.PYTHON_FIELDS, values))
 
 
+def _assert_integrator_matches(row, py):
+    """YADE's impact ``row`` and the integrator's ``py`` agree: rebound, sliding share, energies. Tolerance 1e-6
+    (relative to the impact's scale): the same arithmetic in another order."""
+    assert py["e_n"] == pytest.approx(row["e_n"], abs=1e-6)
+    assert py["e_t"] == pytest.approx(row["e_t"], abs=1e-6)
+    assert py["sliding_share"] == pytest.approx(row["sliding_share"], abs=1e-9)
+    assert py["normal_damping"] == pytest.approx(row["normDampDissip"], rel=1e-6)
+    assert py["shear_damping"] == pytest.approx(row["shearDampDissip"], rel=1e-6, abs=1e-12 * row["kinetic_lost"])
+    assert py["kinetic_lost"] == pytest.approx(row["kinetic_lost"], rel=1e-6)
+
+
 @pytest.mark.parametrize("e", E_LEVELS)
 def test_normal_restitution_of_oblique_impact_is_asked_e(e):
     """The tangential law does not change the rebound: e_n = e at every psi on the wall. Tolerance 3e-3: the
@@ -94,14 +105,9 @@ def test_yade_matches_python_integrator_of_its_ordering(e, mu, psi):
     """The pure-Python ``yade`` ordering reproduces YADE's sphere-on-wall impact. Tolerance 1e-6 (relative to the
     impact's scale): same arithmetic in another order; measured agreement ~1e-12."""
     row = oi.run("sphere_wall", e, mu, psi)
-    py = _python("sphere_wall", e, mu, psi, "yade")
-    assert py["e_n"] == pytest.approx(row["e_n"], abs=1e-6)
-    assert py["e_t"] == pytest.approx(row["e_t"], abs=1e-6)
-    assert py["sliding_share"] == pytest.approx(row["sliding_share"], abs=1e-9)
-    assert py["max_ft_over_mu_fn"] == pytest.approx(row["max_ft_over_mu_fn"], rel=1e-6)
-    assert py["normal_damping"] == pytest.approx(row["normDampDissip"], rel=1e-6)
-    assert py["shear_damping"] == pytest.approx(row["shearDampDissip"], rel=1e-6, abs=1e-12 * row["kinetic_lost"])
-    assert py["kinetic_lost"] == pytest.approx(row["kinetic_lost"], rel=1e-6)
+    _assert_integrator_matches(row, _python("sphere_wall", e, mu, psi, "yade"))
+    assert _python("sphere_wall", e, mu, psi, "yade")["max_ft_over_mu_fn"] == pytest.approx(row["max_ft_over_mu_fn"],
+                                                                                          rel=1e-6)
 
 
 def test_clump_on_wall_follows_its_kappa_while_sticking_dominates():
@@ -140,3 +146,24 @@ def test_sliding_damping_makes_full_sliding_friction_depend_on_e():
     assert oi.run("sphere_wall", 0.8, 0.8, FULL_SLIDING_PSI)["effective_friction"] / 0.8 == pytest.approx(1.0, abs=0.01)
     assert ratio[0.8] > 1.5
     assert ratio[0.2] > ratio[0.8] + 0.5
+
+
+@pytest.mark.parametrize("e,mu,psi", [(0.2, 0.5, 12.0), (0.8, 0.8, 12.0), (0.5, 0.5, 3.0), (0.2, 0.8, 1.0),
+                                      (0.8, 0.5, 0.5)])
+def test_normal_damping_engine_is_the_cap_on_the_elastic_force(e, mu, psi):
+    """YADE with the drum's normal-damping engine (preset cap_normal_force = 'elastic': the law at betan = 0, the
+    engine adding c_n v_n with the law's clip) reproduces the pure-Python ``yade_fn_el`` ordering on the sphere-wall
+    impact, from full sliding to mostly sticking, and rebounds with the asked e. Tolerance 1e-6 as for YADE's own
+    ordering."""
+    row = oi.run("sphere_wall", e, mu, psi, cap_normal_force="elastic")
+    assert row["e_n"] == pytest.approx(e, abs=3e-3)
+    _assert_integrator_matches(row, _python("sphere_wall", e, mu, psi, "yade_fn_el"))
+
+
+def test_normal_damping_engine_lowers_full_sliding_friction_at_low_e_in_yade():
+    """In full sliding (psi 12, mu 0.5, the fine step) the cap on the elastic force gives J_t/(mu J_n) below 1 the
+    more the lower e (the integrator: 0.806 at e 0.2, 0.985 at e 0.8), the sign opposite to YADE's own law (1.97
+    and 1.00) and to EDEM's fall of the angle with e."""
+    low = oi.run("sphere_wall", 0.2, 0.5, FULL_SLIDING_PSI, cap_normal_force="elastic")["effective_friction"] / 0.5
+    high = oi.run("sphere_wall", 0.8, 0.5, FULL_SLIDING_PSI, cap_normal_force="elastic")["effective_friction"] / 0.5
+    assert low < 0.85 < 0.97 < high < 1.0

@@ -148,3 +148,13 @@ def test_a_key_added_later_leaves_the_digest_alone_at_its_default_only():
     assert digest_of(s) == digest_of(without)
     assert digest_of({**s, "tangential_damping": "always"}) != digest_of(s)
     assert preset_settings(STUDY, "paper_eq7_slipdamp")["tangential_damping"] == "always"
+
+
+def test_the_cap_normal_force_key_leaves_the_digest_alone_at_its_default_only():
+    """cap_normal_force came after runs were committed: at 'total' (YADE's law) the digest is the one without the
+    key; 'elastic' (the normal damping out of the cap) is another digest."""
+    s = preset_settings(STUDY, "paper_eq7")
+    assert s["cap_normal_force"] == "total"
+    assert digest_of(s) == digest_of({k: v for k, v in s.items() if k != "cap_normal_force"})
+    assert digest_of({**s, "cap_normal_force": "elastic"}) != digest_of(s)
+    assert preset_settings(STUDY, "paper_eq7_capel")["cap_normal_force"] == "elastic"

@@ -1,15 +1,17 @@
-"""Cost of the sliding-damping engine (yade_scripts.sliding_damping, preset tangential_damping = 'always') on a
-turning 627-clump drum bed, with and without it side by side in one process (a YADE script).
+"""Cost of a damping engine on a turning 627-clump drum bed, with and without it side by side in one process (a
+YADE script): the sliding-damping engine (yade_scripts.sliding_damping, preset tangential_damping = 'always'), or
+with ENGINE 'elastic' the normal-damping engine (yade_scripts.normal_damping, cap_normal_force = 'elastic').
 
     yade_scripts/yade_job.py --threads=1 -x bench/speed/sliding_damping_cost.py STATE [STEPS] [ROUNDS] [OUT.json]
+        [ENGINE]
 
 STATE: a drum run's checkpoint (e.g. runs/paper_eq7_slipdamp/runNN.partial/checkpoint-*.yade.bin.gz). If its drum
 is not turning yet it is set turning at 25 rpm and run 0.2 s first (the contacts then slide as in the flow), and
 that state is what every sample reloads. The variants, interleaved ROUNDS times: ``none`` (the engine's PyRunner
-taken out: paper_eq7's step) and ``always`` (the engine every step), each 100 warm-up steps then STEPS timed
-steps. Prints one JSON line per sample: ms per step (wall), YADE's engine timing (the engine's own ms per step
-over the other engines'), real interactions and the share of them the engine damped; OUT (default
-bench/speed/results/sliding_damping.json): the samples and medians.
+taken out: paper_eq7's step; for 'elastic' the law at betan = 0, whose cost is the law's) and ENGINE (the engine
+every step), each 100 warm-up steps then STEPS timed steps. Prints one JSON line per sample: ms per step (wall), YADE's engine timing (the engine's own ms per step
+over the other engines'), real interactions and the share of them the engine damped (clipped, for 'elastic'); OUT
+(default bench/speed/results/sliding_damping.json, or normal_damping.json): the samples and medians.
 """
 import json
 import math
@@ -23,29 +25,38 @@ import yade.config
 from yade import O
 
 from analysis.study.run_files import write_text_atomic
+from yade_scripts import normal_damping as nd
 from yade_scripts import sliding_damping as sd
 
 state = sys.argv[1]
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 500
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
-out_path = sys.argv[4] if len(sys.argv) > 4 else "bench/speed/results/sliding_damping.json"
-VARIANTS = ("none", "always")
+which = sys.argv[5] if len(sys.argv) > 5 else "always"
+out_path = (sys.argv[4] if len(sys.argv) > 4 and sys.argv[4] != "-"
+            else f"bench/speed/results/{'normal' if which == 'elastic' else 'sliding'}_damping.json")
+VARIANTS = ("none", which)
 WARM = "/tmp/sliding_damping_cost_warm.yade.bin.gz"
 
 O.load(state)
+if which == "elastic":      # the state is a cap_normal_force = 'elastic' run's: its runner carries betan
+    runner = next(e for e in O.engines if getattr(e, "label", "") == nd.LABEL)
+    BETAN = float(runner.command.rsplit("(", 1)[1].rstrip(")"))
+    LABEL, install, engine, counted = nd.LABEL, (lambda: nd.install(BETAN)), (lambda: nd.engine(BETAN)), "clipped"
+else:
+    LABEL, install, engine, counted = sd.LABEL, sd.install, sd.engine, "sliding"
 rot = next(e for e in O.engines if e.label == "drum_rotation")
 if rot.angularVelocity == 0.0:
     rot.angularVelocity = 25.0 * 2.0 * math.pi / 60.0
-    sd.install()
+    install()
     O.run(int(round(0.2 / O.dt)), True)
 O.save(WARM)
 
 
 def load(variant: str) -> None:
     O.load(WARM)
-    O.engines = [e for e in O.engines if getattr(e, "label", "") != sd.LABEL]
-    if variant == "always":
-        sd.install()
+    O.engines = [e for e in O.engines if getattr(e, "label", "") != LABEL]
+    if variant != "none":
+        install()
 
 
 samples = []
@@ -53,7 +64,7 @@ for r in range(1, rounds + 1):
     for variant in VARIANTS:
         load(variant)
         O.run(100, True)
-        sd.engine().take_stats()
+        engine().take_stats()
         O.timingEnabled = True
         for e in O.engines:
             e.execTime = 0
@@ -62,13 +73,13 @@ for r in range(1, rounds + 1):
         ms = 1e3 * (time.perf_counter() - t0) / steps
         O.timingEnabled = False
         engine_ms = {(e.label or type(e).__name__): e.execTime / 1e6 / steps for e in O.engines}
-        own = engine_ms.get(sd.LABEL, 0.0)
-        st = sd.engine().take_stats()
+        own = engine_ms.get(LABEL, 0.0)
+        st = engine().take_stats()
         samples.append({"variant": variant, "round": r, "steps": steps, "ms_per_step": ms,
                         "engine_ms_per_step": engine_ms,
-                        "engine_over_rest": own / max(sum(v for k, v in engine_ms.items() if k != sd.LABEL), 1e-12),
+                        "engine_over_rest": own / max(sum(v for k, v in engine_ms.items() if k != LABEL), 1e-12),
                         "real_interactions": len(O.interactions.all(True)),
-                        "damped_share": st["sliding"] / st["contacts"] if st["contacts"] else None,
+                        "damped_share": st[counted] / st["contacts"] if st["contacts"] else None,
                         "load_before": open("/proc/loadavg").read().split()[:3]})
         print(json.dumps(samples[-1]), flush=True)
 
@@ -78,16 +89,17 @@ def median(key: str, variant: str):
     return statistics.median(v) if v else None
 
 
-summary = {"what": "the sliding-damping engine's cost per step on one turning drum bed, interleaved in one process",
+summary = {"what": f"the {'normal' if which == 'elastic' else 'sliding'}-damping engine's cost per step on one turning "
+                   "drum bed, interleaved in one process",
            "command": "yade_scripts/yade_job.py --threads=1 -x bench/speed/sliding_damping_cost.py "
                       + " ".join(sys.argv[1:]),
            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": platform.node(), "cores": os.cpu_count(),
            "yade_version": str(yade.config.version), "steps_per_sample": steps, "rounds": rounds,
            "median_ms_per_step": {v: median("ms_per_step", v) for v in VARIANTS},
-           "median_engine_over_rest": median("engine_over_rest", "always"),
-           "median_damped_share": median("damped_share", "always"),
+           "median_engine_over_rest": median("engine_over_rest", which),
+           "median_damped_share": median("damped_share", which),
            "samples": samples}
-summary["wall_ratio_always_over_none"] = summary["median_ms_per_step"]["always"] / summary["median_ms_per_step"]["none"]
+summary[f"wall_ratio_{which}_over_none"] = summary["median_ms_per_step"][which] / summary["median_ms_per_step"]["none"]
 write_text_atomic(out_path, json.dumps(summary, indent=1) + "\n")
-print(json.dumps({k: summary[k] for k in ("median_ms_per_step", "wall_ratio_always_over_none",
+print(json.dumps({k: summary[k] for k in ("median_ms_per_step", f"wall_ratio_{which}_over_none",
                                           "median_engine_over_rest", "median_damped_share")}))

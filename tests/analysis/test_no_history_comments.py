@@ -1,5 +1,5 @@
 """The code's comments and docstrings say what a thing is and why, not which issue brought it: no comment or
-docstring in analysis/, yade_scripts/ or bench/ (its Python files) names an issue by number. The project's history
+docstring in analysis/, yade_scripts/, bench/ or studies/ (their Python files) names an issue by number. The project's history
 lives in docs/history.md and in git. Strings that are data (messages, what a report or a record prints) are not
 comments and are not read here."""
 import ast
@@ -9,7 +9,7 @@ import tokenize
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-SCANNED = ("analysis", "yade_scripts", "bench")
+SCANNED = ("analysis", "yade_scripts", "bench", "studies")
 ISSUE = re.compile(r"\bissues?\s*#?\s*\d+|\bissue-\d+", re.IGNORECASE)
 
 

@@ -6,8 +6,9 @@ recomputed every step (preset paper_object_every_step), from one steady object-r
 For each setting (contact_model.ObjectRolling at hold 1 and demand 1, then demand 10) the state is reloaded and
 run STEPS steps; printed and written: the engine's applied and demanded torque summed over the steps, the share
 of updates at the cap, and the particles' mean spin and the bed's angular momentum about the drum axis at the end.
-(bench/object_rolling_split_check_run24.json was made before issue 27 by the two engines of then, the reference
-apply_object_rolling_torques at every step and the split ObjectRolling: their names are kept as its keys.)
+(bench/object_rolling_split_check_run24.json was made by two separate engines, the reference
+apply_object_rolling_torques at every step and the split ObjectRolling, now one engine at two settings: their names
+are kept as its keys.)
 """
 import json
 import sys

@@ -103,6 +103,15 @@ def normal_damping_step(betan: float) -> int:
     return engine(betan).step()
 
 
+def _command(betan: float) -> str:
+    return f"import yade_scripts.normal_damping as _nd; _nd.normal_damping_step({float(betan)!r})"
+
+
+def betan_of(runner: PyRunner) -> float:
+    """The betan an installed runner (a scene loaded from a checkpoint) carries in its command."""
+    return float(runner.command.rsplit("(", 1)[1].rstrip(")"))
+
+
 def _mindlin_ip2():
     loop = next(e for e in O.engines if isinstance(e, InteractionLoop))
     return next(f for f in loop.physDispatcher.functors if f.__class__.__name__ == "Ip2_FrictMat_FrictMat_MindlinPhys")
@@ -121,5 +130,4 @@ def install(betan: float) -> PyRunner:
     ip2.betan = 0.0
     for i in O.interactions.all(True):
         i.phys.betan = 0.0
-    return contact_model.runner_after_interaction_loop(
-        LABEL, f"import yade_scripts.normal_damping as _nd; _nd.normal_damping_step({float(betan)!r})", 1)
+    return contact_model.runner_after_interaction_loop(LABEL, _command(betan), 1)

@@ -40,7 +40,7 @@ WARM = "/tmp/sliding_damping_cost_warm.yade.bin.gz"
 O.load(state)
 if which == "elastic":      # the state is a cap_normal_force = 'elastic' run's: its runner carries betan
     runner = next(e for e in O.engines if getattr(e, "label", "") == nd.LABEL)
-    BETAN = float(runner.command.rsplit("(", 1)[1].rstrip(")"))
+    BETAN = nd.betan_of(runner)
     LABEL, install, engine, counted = nd.LABEL, (lambda: nd.install(BETAN)), (lambda: nd.engine(BETAN)), "clipped"
 else:
     LABEL, install, engine, counted = sd.LABEL, sd.install, sd.engine, "sliding"

@@ -111,6 +111,22 @@ def interaction_loop(p: dict, radius: float, force_ref: float,
                            [ip2], [law])
 
 
+def scene_loop() -> InteractionLoop:
+    """The current scene's InteractionLoop (every scene built here has one): where the engines that add contact
+    forces find the law and the Ip2 they complement."""
+    return next(e for e in O.engines if isinstance(e, InteractionLoop))
+
+
+def scene_law() -> Law2_ScGeom_MindlinPhys_Mindlin:
+    """The current scene's Mindlin law functor (the loop's only law)."""
+    return next(f for f in scene_loop().lawDispatcher.functors if isinstance(f, Law2_ScGeom_MindlinPhys_Mindlin))
+
+
+def scene_ip2() -> Ip2_FrictMat_FrictMat_MindlinPhys:
+    """The current scene's Mindlin Ip2 functor (the loop's only Ip2)."""
+    return next(f for f in scene_loop().physDispatcher.functors if isinstance(f, Ip2_FrictMat_FrictMat_MindlinPhys))
+
+
 def use_clump_masses_for_damping() -> int:
     """Set every clump member's ``state.mass`` to its clump's mass; returns the number changed.
 

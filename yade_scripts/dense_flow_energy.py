@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import yade.config
-from yade import InteractionLoop, O, PyRunner, Vector3
+from yade import O, PyRunner, Vector3
 
-from yade_scripts import drum_run, sliding_damping
+from yade_scripts import contact_model as cm, drum_run, sliding_damping
 from yade_scripts.oblique_impact import machine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,7 +86,7 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tang
     dr = drum_run.DrumRun(params, str(ROOT / "studies/acerola_ccd"), "smoke", str(Path(workdir) / f"e{e}"), SEED)
     dr.preset = dict(dr.preset, tangential_damping=tangential_damping)
     dr.build()
-    law = next(en for en in O.engines if isinstance(en, InteractionLoop)).lawDispatcher.functors[0]
+    law = cm.scene_law()
     O.trackEnergy = True
     law.calcEnergy = True
     O.run(max(1, int(SETTLE / O.dt)), True)

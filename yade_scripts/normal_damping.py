@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from yade import O, InteractionLoop, PyRunner
+from yade import O, PyRunner
 
 from yade_scripts import contact_model
 from yade_scripts.sliding_damping import SlidingDamping
@@ -45,8 +45,7 @@ class NormalDampingOutsideCap(SlidingDamping):
 
     def _bind(self) -> None:
         super()._bind()
-        loop = next(e for e in O.engines if isinstance(e, InteractionLoop))
-        self.adhesive = bool(loop.lawDispatcher.functors[0].includeAdhesion)     # the law's clip follows it
+        self.adhesive = bool(contact_model.scene_law().includeAdhesion)     # the law's clip follows it
 
     def step(self) -> int:
         """Add the normal damping to every real contact; returns how many contacts were walked."""
@@ -112,11 +111,6 @@ def betan_of(runner: PyRunner) -> float:
     return float(runner.command.rsplit("(", 1)[1].rstrip(")"))
 
 
-def _mindlin_ip2():
-    loop = next(e for e in O.engines if isinstance(e, InteractionLoop))
-    return next(f for f in loop.physDispatcher.functors if f.__class__.__name__ == "Ip2_FrictMat_FrictMat_MindlinPhys")
-
-
 def install(betan: float) -> PyRunner:
     """Take the normal damping out of the law: the scene's Mindlin Ip2 (built with betan and betas given,
     contact_model.damping_ratios) gets betan = 0 and keeps its betas (every existing contact too), and the
@@ -126,7 +120,7 @@ def install(betan: float) -> PyRunner:
     for e in O.engines:
         if isinstance(e, PyRunner) and e.label == LABEL:
             return e
-    ip2 = _mindlin_ip2()
+    ip2 = contact_model.scene_ip2()
     ip2.betan = 0.0
     for i in O.interactions.all(True):
         i.phys.betan = 0.0

@@ -126,7 +126,7 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_dampi
     else:
         bid, offset = _clump(mat, tpl, tip, down, fixed=False)
         cm.use_clump_masses_for_damping()
-    law_functor = O.engines[2].lawDispatcher.functors[0]
+    law_functor = cm.scene_law()
     if tangential_damping == "always":
         sliding_damping.install()
         sliding_damping.engine().take_stats()

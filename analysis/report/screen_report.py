@@ -66,6 +66,7 @@ def markdown(rec: dict, command: str) -> str:
         tables = {b: done[0]["regime"]["baseline"]}
         tables.update({c["preset"]: c["regime"]["predicted"] for c in done})
         lines += regime_markdown(tables) + [""]
+    lines += _contrast_lines(rec)
     for c in rec["candidates"]:
         if not c["pending"] and c.get("regime_changes"):
             moved = [q for q in c["per_point"] if q["run"] in c["regime_changes"]]
@@ -108,6 +109,33 @@ def markdown(rec: dict, command: str) -> str:
     return "\n".join(lines)
 
 
+def _contrast_lines(rec: dict) -> list[str]:
+    """The study's contrasts of EDEM's table: EDEM's, the baseline's and each candidate's on its own runs."""
+    if not rec.get("contrasts"):
+        return []
+    done = [c for c in rec["candidates"] if not c["pending"]]
+    out = ["Contrasts of EDEM's table (study.toml [screen] contrasts: the mean angle of the plus runs minus that of "
+           "the minus runs, +- SE from the runs' own): a candidate that reproduces one, EDEM's sign and at least "
+           "its share of the size, earns a full design as a gain would; measured only where it screened every run "
+           "of the contrast.", ""]
+    head = ["contrast", "runs (plus; minus)", "EDEM", "reproduced at", f"`{rec['baseline']}`"] + [
+        f"`{c['preset']}`" for c in done]
+    rows = []
+    for k, base in enumerate(rec["contrasts"]):
+        row = [base["name"], f"{', '.join(map(str, base['plus']))}; {', '.join(map(str, base['minus']))}",
+               _f(base["edem"]), f"{'<=' if base['edem'] < 0 else '>='} {_f(base['min_fraction'] * base['edem'])}",
+               f"{_f(base['baseline'])} +- {_f(base['baseline_se'], '.2f')}"]
+        for c in done:
+            m = c.get("contrasts", [])[k] if len(c.get("contrasts", [])) > k else None
+            if m is None or m["missing"]:
+                row.append("not run: " + ", ".join(map(str, m["missing"])) if m else "-")
+            else:
+                row.append(f"{'**' if m['reproduced'] else ''}{_f(m['value'])} +- {_f(m['se'], '.2f')}"
+                           f"{'** (reproduced)' if m['reproduced'] else ''}")
+        rows.append(row)
+    return out + md_table(head, rows) + [""]
+
+
 def _regime_cell(g: dict) -> str:
     """'27 -> **21** / 28 (-6)': the baseline's regime agreement and the candidate's predicted one."""
     return (f"{g['baseline']['agree']} -> **{g['predicted']['agree']}** / {g['predicted']['of']} "
@@ -116,23 +144,27 @@ def _regime_cell(g: dict) -> str:
 
 def _verdict(r: dict) -> str:
     """The recommendation's sentence: the best candidate's gains, its regime agreement and what follows."""
-    on = {"consistent": "consistent-run", "all": "all-run"}.get(r.get("on"))
-    gain_ok = on is not None
+    on = r.get("on")
+    if on == "contrast":
+        why = f"it reproduces EDEM's {', '.join(r.get('reproduced', []))}"
+    else:
+        why = f"the {({'consistent': 'consistent-run', 'all': 'all-run'}).get(on)} gain reaches {r['min_gain_deg']:g} deg"
     regime = (f"regime agreement {r.get('regime_baseline', '-')} -> {r.get('regime_predicted', '-')} of "
               f"{r.get('regime_of', '-')}")
     allowed = r.get("max_regime_loss", 1)
     if r["full_design"] and r.get("regime_reason"):
-        verdict = (f"**run the full design with it** (the {on} gain reaches {r['min_gain_deg']:g} deg), although "
-                   f"its {regime} loses more than {allowed} run; the study's reason: {r['regime_reason']}")
+        verdict = (f"**run the full design with it** ({why}), although its {regime} loses more than {allowed} run; "
+                   f"the study's reason: {r['regime_reason']}")
     elif r["full_design"]:
-        verdict = (f"**run the full design with it** (the {on} gain reaches {r['min_gain_deg']:g} deg; {regime}, "
-                   f"at most {allowed} lost)")
-    elif gain_ok:
-        verdict = (f"**no full design**: its {on} gain reaches {r['min_gain_deg']:g} deg, but its {regime} loses "
-                   f"{r['regime_loss']} runs, more than the {allowed} allowed; it may run only with a reason that "
-                   f"outweighs them (study.toml [screen] regime_reasons)")
+        verdict = f"**run the full design with it** ({why}; {regime}, at most {allowed} lost)"
+    elif on is not None:
+        verdict = (f"**no full design**: {why}, but its {regime} loses {r['regime_loss']} runs, more than the "
+                   f"{allowed} allowed; it may run only with a reason that outweighs them (study.toml [screen] "
+                   f"regime_reasons)")
     else:
-        verdict = f"**no full design**: both gains are below {r['min_gain_deg']:g} deg ({regime})"
+        verdict = (f"**no full design**: both gains are below {r['min_gain_deg']:g} deg"
+                   + (", and it reproduces none of the study's contrasts" if r.get("contrasts_checked") else "")
+                   + f" ({regime})")
     return (f"Best: `{r['preset']}`, predicted gain {r['gain_deg']:+.2f} deg on the consistent-run RMSE and "
             f"{_f(r.get('gain_all_deg'))} deg on the all-run RMSE: {verdict}.")
 

@@ -13,6 +13,9 @@ redrawing every measured change within its SE. Beside them, the regime agreement
 how many runs' slip flags agree with the paper's * runs, with the candidate's own flag where it ran and the
 baseline's elsewhere. The angle of a bed made to turn where the paper's slips is not evidence for the model, so
 a candidate that loses more regime agreement than the study allows is not recommended unless the study says why.
+A study may also name factorial contrasts of EDEM's table (mean angle of some runs minus that of others, e.g. the
+restitution's effect at high friction) that a candidate earns a full design by reproducing: EDEM's sign and at least
+a given share of its size, measured on the candidate's own runs.
 """
 from __future__ import annotations
 
@@ -36,6 +39,59 @@ class Candidate:
     """A preset screened at ``points`` (design run ids)."""
     preset: str
     points: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Contrast:
+    """EDEM's effect ``name``: the mean angle of the ``plus`` runs minus that of the ``minus`` runs; a candidate
+    reproduces it with EDEM's sign and at least ``min_fraction`` of its size."""
+    name: str
+    plus: tuple[int, ...]
+    minus: tuple[int, ...]
+    min_fraction: float = 0.5
+
+    @property
+    def weights(self) -> dict[int, float]:
+        w = {r: 1.0 / len(self.plus) for r in self.plus}
+        w.update({r: -1.0 / len(self.minus) for r in self.minus})
+        return w
+
+
+def contrast_of(rows: pd.DataFrame, column: str, se_column: str | None, c: Contrast) -> tuple[float, float]:
+    """``c`` of one column of the residual frame (indexed by run): its value and SE (the runs independent; nan
+    without an SE column)."""
+    w = c.weights
+    value = float(sum(k * rows.at[r, column] for r, k in w.items()))
+    se = math.sqrt(sum((k * rows.at[r, se_column]) ** 2 for r, k in w.items())) if se_column else math.nan
+    return value, se
+
+
+def measure_contrasts(df: pd.DataFrame, baseline: str, contrasts: Sequence[Contrast],
+                      cand: Candidate | None = None) -> list[dict]:
+    """Each contrast for EDEM, the baseline and (``cand``) the candidate, from the candidate's own points only: a
+    contrast with a run it did not screen is not measured (``missing``). ``reproduced``: EDEM's sign and at
+    least ``min_fraction`` of its size."""
+    rows = df.set_index("run")
+    out = []
+    for c in contrasts:
+        runs = list(c.weights)
+        edem, _ = contrast_of(rows, "edem_phi", None, c)
+        row = {"name": c.name, "plus": list(c.plus), "minus": list(c.minus), "min_fraction": c.min_fraction,
+               "edem": edem}
+        have_base = all(r in rows.index and math.isfinite(rows.at[r, f"phi_{baseline}"]) for r in runs)
+        row["baseline"], row["baseline_se"] = (contrast_of(rows, f"phi_{baseline}", f"se_{baseline}", c)
+                                               if have_base else (math.nan, math.nan))
+        if cand is not None:
+            p = cand.preset
+            missing = [r for r in runs if r not in cand.points or r not in rows.index
+                       or not math.isfinite(rows.at[r, f"phi_{p}"])]
+            row["missing"] = missing
+            row["value"], row["se"] = ((math.nan, math.nan) if missing
+                                       else contrast_of(rows, f"phi_{p}", f"se_{p}", c))
+            row["reproduced"] = bool(not missing and edem != 0.0 and math.copysign(1.0, row["value"])
+                                     == math.copysign(1.0, edem) and abs(row["value"]) >= c.min_fraction * abs(edem))
+        out.append(row)
+    return out
 
 
 def parse_candidate(spec: str, auto_points: Sequence[int]) -> Candidate:
@@ -99,11 +155,13 @@ def _rmse(x: np.ndarray) -> float:
 
 
 def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: dict[int, float],
-                      base_cost: dict[int, float], rng: np.random.Generator, removed: Sequence[int] = ()) -> dict:
+                      base_cost: dict[int, float], rng: np.random.Generator, removed: Sequence[int] = (),
+                      contrasts: Sequence[Contrast] = ()) -> dict:
     """One candidate's row of the screen: per point (angles, residuals, change +- SE, flags), its level, the
     RMSE against EDEM at its consistent points before/after, the consistent-run and all-run RMSEs the full
-    design is predicted to give (predict_rmse; ``removed``: the paper's removed runs), and its cost [core-h].
-    ``pending``: the points it has no finished run at yet."""
+    design is predicted to give (predict_rmse; ``removed``: the paper's removed runs), the study's ``contrasts``
+    on its points (measure_contrasts), and its cost [core-h]. ``pending``: the points it has no finished run at
+    yet."""
     p, b = cand.preset, baseline
     rows = df.set_index("run")
     pending = [r for r in cand.points if r not in rows.index or not math.isfinite(rows.at[r, f"phi_{p}"])]
@@ -145,6 +203,7 @@ def measure_candidate(df: pd.DataFrame, baseline: str, cand: Candidate, cost: di
                           "change_se": float(d_rmse.std(ddof=1)) if len(ok) else math.nan}
     out["predicted"], out["predicted_all"] = predict_rmse(df, b, pts, lv, rng, removed)
     out["regime"] = predict_regime(df, b, pts)
+    out["contrasts"] = measure_contrasts(df, b, contrasts, cand)
     out["cost_core_h"] = float(np.nansum([q["cost_core_h"] for q in pts]))
     base = float(np.nansum([base_cost.get(q["run"], math.nan) for q in pts]))
     out["cost_over_baseline"] = out["cost_core_h"] / base if base > 0 else math.nan
@@ -235,11 +294,13 @@ def run_costs(study_dir: str | Path, preset: str) -> dict[int, float]:
 
 def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate], min_gain_deg: float,
            points_why: Sequence[dict] = (), removed: Sequence[int] = (), max_regime_loss: int = 1,
-           regime_reasons: dict[str, str] | None = None) -> dict:
+           regime_reasons: dict[str, str] | None = None, contrasts: Sequence[Contrast] = ()) -> dict:
     """The screen's record: every candidate measured (or pending), ranked by the predicted consistent-run
     RMSE (lowest first, ties by name), and the recommendation: a full design for a candidate only if it is
     predicted to take at least ``min_gain_deg`` off the consistent-run RMSE or off the all-run RMSE (the
-    second counts the slipping beds, the first cannot) and to lose at most ``max_regime_loss`` runs of regime
+    second counts the slipping beds, the first cannot), or that reproduces one of the ``contrasts`` (EDEM's
+    sign and at least its min_fraction of the size, on the candidate's runs), and to lose at most
+    ``max_regime_loss`` runs of regime
     agreement with the paper's * runs, or the study gives in ``regime_reasons`` why it should run anyway (the
     reason is carried to the page); of several, the one with the larger gain. A candidate whose gain qualifies
     but whose regime does not is listed in ``held_back``."""
@@ -253,7 +314,7 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
     df = residual_frame(study_dir, [baseline, *names], flow=False)
     rng = np.random.default_rng(SEED)
     base_cost = run_costs(study_dir, baseline)
-    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng, removed)
+    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng, removed, contrasts)
             for c in candidates]
     ranked = sorted((r for r in rows if not r["pending"]), key=lambda r: (round(r["predicted"]["rmse"], 9), r["preset"]))
     reasons = dict(regime_reasons or {})
@@ -264,14 +325,18 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
 
         def regime_ok(r: dict) -> bool:
             return r["regime"]["loss"] <= max_regime_loss or r["preset"] in reasons
-        gaining = [r for r in ranked if max(gains(r)) >= min_gain_deg]
+        def reproduces(r: dict) -> list[str]:
+            return [k["name"] for k in r["contrasts"] if k["reproduced"]]
+        gaining = [r for r in ranked if max(gains(r)) >= min_gain_deg or reproduces(r)]
         qualify = [r for r in gaining if regime_ok(r)]
         best = max(qualify, key=lambda r: max(gains(r))) if qualify else ranked[0]
         g, g_all = gains(best)
         rg = best["regime"]
+        on = ("consistent" if g >= min_gain_deg else "all" if g_all >= min_gain_deg
+              else "contrast" if reproduces(best) else None)
         rec = {"preset": best["preset"], "gain_deg": g, "gain_all_deg": g_all, "min_gain_deg": min_gain_deg,
-               "full_design": bool(max(g, g_all) >= min_gain_deg and regime_ok(best)),
-               "on": "consistent" if g >= min_gain_deg else ("all" if g_all >= min_gain_deg else None),
+               "full_design": bool(on is not None and regime_ok(best)), "on": on,
+               "reproduced": reproduces(best), "contrasts_checked": len(contrasts),
                "max_regime_loss": int(max_regime_loss), "regime_baseline": rg["baseline"]["agree"],
                "regime_predicted": rg["predicted"]["agree"], "regime_of": rg["predicted"]["of"],
                "regime_loss": rg["loss"],
@@ -282,5 +347,6 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
                               "regime_of": r["regime"]["predicted"]["of"], "lost": r["regime"]["lost"]}
                              for r in gaining if not regime_ok(r)]}
     return {"baseline": baseline, "points": list(points_why), "candidates": rows,
+            "contrasts": measure_contrasts(df, baseline, contrasts),
             "ranking": [r["preset"] for r in ranked], "pending": [r["preset"] for r in rows if r["pending"]],
             "recommendation": rec}

@@ -49,6 +49,22 @@ def plan(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = No
     return base, why, cands
 
 
+def contrasts(study_dir: str) -> list[sc.Contrast]:
+    """The study's [screen] contrasts, each checked against its design (its runs are the design's)."""
+    study = load_study(study_dir)
+    runs = set(build_request(study_dir, study.screen["baseline"]).runs) if study.screen.get("baseline") else set()
+    out = []
+    for k in study.screen.get("contrasts", []):
+        c = sc.Contrast(str(k["name"]), tuple(int(r) for r in k["plus"]), tuple(int(r) for r in k["minus"]),
+                        float(k.get("min_fraction", 0.5)))
+        bad = sorted(r for r in c.weights if runs and r not in runs)
+        if bad:
+            raise InputError(f"{study.path}: [screen] contrasts {c.name!r}: run {bad[0]} is not a run of the design "
+                             f"(1..{max(runs)})")
+        out.append(c)
+    return out
+
+
 def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = None,
                baseline: str | None = None, jobs: int = 1, threads: int = 1, simulate: bool = True,
                out_dir: str | None = None, command: str = "python3 -m analysis loop screen", out=sys.stdout) -> int:
@@ -67,7 +83,7 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
     study = load_study(study_dir)
     rec = sc.screen(study_dir, base, cands, float(study.screen.get("min_gain_deg", 1.0)), why,
                     study.paper.get("removed_runs", ()), int(study.screen.get("max_regime_loss", 1)),
-                    study.screen.get("regime_reasons", {}))
+                    study.screen.get("regime_reasons", {}), contrasts(study_dir))
     rec["made"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     folder = Path(out_dir or os.path.join(study.directory, "report", "model_loop", "screen"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -85,10 +101,15 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
               f"{a['rmse_now']:.2f} -> {a['rmse']:.2f} +- {a['rmse_se']:.2f} deg; regime agreement "
               f"{g['baseline']['agree']} -> {g['predicted']['agree']} of {g['predicted']['of']}; "
               f"{c['cost_core_h']:.2f} core-h", file=out)
+        for k in c["contrasts"]:
+            got = (f"not run at {','.join(map(str, k['missing']))}" if k["missing"] else
+                   f"{k['value']:+.2f} +- {k['se']:.2f}" + (" (reproduced)" if k["reproduced"] else ""))
+            print(f"[screen]   {k['name']}: EDEM {k['edem']:+.2f}, {base} {k['baseline']:+.2f}, {c['preset']} {got}",
+                  file=out)
     r = rec["recommendation"]
     if r:
-        why = (f"gain < {r['min_gain_deg']:g} deg" if max(r["gain_deg"], r["gain_all_deg"]) < r["min_gain_deg"]
-               else f"regime agreement {r['regime_baseline']} -> {r['regime_predicted']}, more than "
+        why = (f"gain < {r['min_gain_deg']:g} deg" + (", no contrast reproduced" if r["contrasts_checked"] else "")
+               if r["on"] is None else f"regime agreement {r['regime_baseline']} -> {r['regime_predicted']}, more than "
                     f"{r['max_regime_loss']} lost")
         print(f"[screen] best {r['preset']} (gain {r['gain_deg']:+.2f} consistent-run, {r['gain_all_deg']:+.2f} "
               f"all-run deg): " + ("run its full design" if r["full_design"] else f"no full design ({why})"),

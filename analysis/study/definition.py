@@ -275,7 +275,13 @@ def load_study(path: str | Path) -> Study:
         if not (p.parent / lib).is_dir():
             raise InputError(f"{where} library: {lib!r} is not a folder ({(p.parent / lib).resolve()})")
     _, clump = _optional(src, "clump", data.get("clump"), ctx)
-    _, screen = _optional(src, "screen", data.get("screen"), ctx)
+    where, screen = _optional(src, "screen", data.get("screen"), ctx)
+    if screen:
+        screen["contrasts"] = schema.entries(where, "contrasts", screen["contrasts"], schema.CONTRAST, ctx)
+        for c in screen["contrasts"]:
+            both = sorted(set(c["plus"]) & set(c["minus"]))
+            if both:
+                raise InputError(f"{where} contrasts {c['name']!r}: run {both[0]} is both in plus and in minus")
     where, speeds = _optional(src, "speeds", data.get("speeds"), ctx)
     if speeds:
         _speeds_rpm(where, src, speeds, presets, float(drum["speed_rpm"]))

@@ -388,6 +388,12 @@ CLUMP = Section({   # the clump template's shape and what it records (analysis.m
     # record [material] particle_diameter in the template under this key
     "measured_diameter_key": key(TEXT, rule(lambda v: bool(NAME_RE.match(v)), "is not an identifier")),
 })
+CONTRAST = Section({   # an effect of EDEM's table a candidate earns a full design by reproducing
+    "name": key(TEXT, default=REQUIRED),                                  # what it is, on the page
+    "plus": key(DISTINCT_RUN_IDS, default=REQUIRED, cast=list),           # mean angle of these runs ...
+    "minus": key(DISTINCT_RUN_IDS, default=REQUIRED, cast=list),          # ... minus that of these
+    "min_fraction": key(number("(0, 1]"), default=0.5, cast=float),       # EDEM's sign and this share of its size
+}, ENTRY)
 SCREEN = Section({   # the loop's screening of candidate model variants at decisive design points
     "baseline": key(PRESET_NAME, default=None),   # the preset the candidates are measured against
     "worst": key(integer(0, 10), default=2),      # points: the baseline's largest misses among consistent runs,
@@ -398,6 +404,7 @@ SCREEN = Section({   # the loop's screening of candidate model variants at decis
     "min_gain_deg": key(number("[0, 90)"), default=1.0, cast=float),   # a full design recommended at this gain
     "max_regime_loss": key(rule(lambda v: is_int(v) and v >= 0, "must be an integer >= 0 (runs)"),
                            default=1),            # ... and at most this loss of agreement with the slip flags
+    "contrasts": key(default=[], sub=CONTRAST),   # ... or it reproduces one of these effects of EDEM's
     # preset -> why it should run although it loses more regime agreement (shown on the page)
     "regime_reasons": key(Rule(lambda v, c: isinstance(v, dict) and all(p in c.preset_names for p in v)
                                and all(is_text(t) for t in v.values()),

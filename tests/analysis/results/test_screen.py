@@ -257,3 +257,79 @@ def test_the_committed_screen_holds_wall05_back_on_the_regime():
     assert g["lost"] == [1, 2, 5, 6, 9, 10, 14] and g["gained"] == [13]
     assert rec["candidates"][0]["predicted_all"]["gain"] > 2.0
     assert r["preset"] == "paper_eq7_wall05" and not r["full_design"] and r["regime_loss"] == 6
+
+
+CORNER = sc.Contrast("e at the corner", (16,), (12,))
+OTHER = "paper_eq7_edem_torque"
+
+
+def test_a_candidate_that_reproduces_a_contrast_of_edems_earns_a_full_design(study):
+    """Contrast 16 - 12: EDEM 52.23 - 61.27 = -9.04 (Table 2); the baseline misses 16 by +10 and 12 by +3, so
+    -2.04. A candidate 3 deg lower at 16 and 0.2 higher at 12 gives -5.24, EDEM's sign and 58 % of its size
+    (half is 4.52): reproduced, and with no RMSE gain that can count (50 deg asked) it alone earns the full
+    design. One 2 deg lower at 16 gives -4.24 (47 %): not, unless the study asks only 40 %."""
+    write(study, WIN, [16, 12], lambda r: {16: -3.0, 12: 0.2}[r])
+    write(study, FLAT, [16, 12, 27], lambda r: {16: -2.0, 12: 0.2, 27: 0.0}[r])
+    cands = [sc.Candidate(WIN, (16, 12)), sc.Candidate(FLAT, (16, 12, 27))]
+    rec = sc.screen(study, BASE, cands, 50.0, contrasts=[CORNER])
+    (k,) = rec["contrasts"]
+    se = math.hypot(SD / 3, SD / 3)
+    assert k["edem"] == pytest.approx(-9.04) and k["baseline"] == pytest.approx(-2.04)
+    assert k["baseline_se"] == pytest.approx(se)
+    win, flat = ({c["preset"]: c["contrasts"][0] for c in rec["candidates"]}[p] for p in (WIN, FLAT))
+    assert win["value"] == pytest.approx(-5.24) and win["se"] == pytest.approx(se) and win["missing"] == []
+    assert win["reproduced"] and flat["value"] == pytest.approx(-4.24) and not flat["reproduced"]
+    r = rec["recommendation"]
+    assert (r["preset"], r["full_design"], r["on"], r["reproduced"]) == (WIN, True, "contrast", [CORNER.name])
+    md = screen_report.markdown(rec, "screen")
+    assert "run the full design with it** (it reproduces EDEM's e at the corner;" in md
+    assert "| e at the corner | 16; 12 | -9.04 | <= -4.52 | -2.04 +- 0.42 | **-5.24 +- 0.42** (reproduced) |" in md
+    write(study, "paper_eq7_jkr", [16, 12], lambda r: {16: +10.0, 12: 0.2}[r])     # +7.76: large, wrong sign
+    rec = sc.screen(study, BASE, [sc.Candidate("paper_eq7_jkr", (16, 12))], 50.0, contrasts=[CORNER])
+    assert rec["candidates"][0]["contrasts"][0]["value"] == pytest.approx(7.76)
+    assert not rec["candidates"][0]["contrasts"][0]["reproduced"] and not rec["recommendation"]["full_design"]
+    # ranked first on its RMSE (level -3) without reproducing it (-4.04, 45 %): the recommendation is still WIN's
+    write(study, OTHER, [16, 12], lambda r: {16: -4.0, 12: -2.0}[r])
+    rec = sc.screen(study, BASE, [sc.Candidate(OTHER, (16, 12)), cands[0]], 50.0, contrasts=[CORNER])
+    assert rec["ranking"] == [OTHER, WIN]
+    assert (rec["recommendation"]["preset"], rec["recommendation"]["full_design"]) == (WIN, True)
+    loose = sc.Contrast(CORNER.name, CORNER.plus, CORNER.minus, 0.4)
+    rec = sc.screen(study, BASE, [cands[1]], 50.0, contrasts=[loose])
+    assert rec["candidates"][0]["contrasts"][0]["reproduced"] and rec["recommendation"]["full_design"]
+
+
+def test_a_contrast_the_candidate_did_not_screen_every_run_of_is_not_measured(study):
+    """Screened at 16 alone, run 12 of the contrast is missing: no value, nothing reproduced, and the verdict
+    says no contrast was reproduced; its run 12 angle from another screen is not borrowed."""
+    write(study, WIN, [16, 12], lambda r: -3.0 if r == 16 else 0.2)
+    rec = sc.screen(study, BASE, [sc.Candidate(WIN, (16,))], 50.0, contrasts=[CORNER])
+    k = rec["candidates"][0]["contrasts"][0]
+    assert k["missing"] == [12] and math.isnan(k["value"]) and not k["reproduced"]
+    assert not rec["recommendation"]["full_design"] and rec["recommendation"]["on"] is None
+    md = screen_report.markdown(rec, "screen")
+    assert "not run: 12" in md and "and it reproduces none of the study's contrasts" in md
+
+
+def test_a_contrast_outside_the_design_is_a_one_line_error(study, capsys):
+    toml = study / "study.toml"
+    toml.write_text(toml.read_text().replace("plus = [8, 16]", "plus = [8, 99]"))
+    assert main(["loop", "screen", "--study", str(study), "--no-run", "--candidate", f"{WIN}@16"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "contrasts 'e at mu_s 0.8, mu_r 0.2': run 99 is not a run of the design" in err[0], err
+
+
+def test_the_committed_screen_measures_edems_restitution_effects_from_table_2():
+    """EDEM's e effect at mu_s 0.8 from Table 2, (47.19 + 57.67 + 53.92 + 52.23 - 49.63 - 61.11 - 51.22 - 61.27)/4
+    = -3.055, and at its corner (57.67 + 52.23 - 61.11 - 61.27)/2 = -6.24; paper_eq7's on its committed runs are
+    issue 36's +0.03 and -2.06; paper_eq7_slipdamp, screened at the corner, moves it to +0.24 +- 1.45, the wrong
+    sign: not reproduced, and the 8-run effect is not measured (it did not run 3, 7, 11, 15)."""
+    study = "studies/acerola_ccd"
+    base, why, cands = runs_screen.plan(study, ["paper_eq7_slipdamp@4,8,12,16,2,6"])
+    rec = sc.screen(study, base, cands, 1.0, why, removed=[21], contrasts=runs_screen.contrasts(study))
+    e8, corner = rec["contrasts"]
+    assert e8["edem"] == pytest.approx(-3.055, abs=1e-9) and corner["edem"] == pytest.approx(-6.24, abs=1e-9)
+    assert e8["baseline"] == pytest.approx(0.03, abs=0.005) and corner["baseline"] == pytest.approx(-2.06, abs=0.005)
+    c8, cc = rec["candidates"][0]["contrasts"]
+    assert sorted(c8["missing"]) == [3, 7, 11, 15] and not c8["reproduced"]
+    assert cc["value"] == pytest.approx(0.24, abs=0.005) and cc["se"] == pytest.approx(1.45, abs=0.005)
+    assert not cc["reproduced"] and rec["recommendation"]["reproduced"] == []

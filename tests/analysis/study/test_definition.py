@@ -87,6 +87,12 @@ def write(tmp_path, text):
      "[screen] regime_reasons = {'paper_eq9': 'why'} must be a table of preset"),
     ('max_regime_loss = 1 ', 'max_regime_loss = 1\nregime_reasons = {paper = ""} ',
      "[screen] regime_reasons = {'paper': ''} must be a table of preset"),
+    ('plus = [8, 16]', 'plus = [8, 8]', "[screen] contrasts plus = [8, 8] must be a list of distinct run ids"),
+    ('minus = [4, 12]}', 'minus = [4, 12], min_fraction = 1.5}', "[screen] contrasts min_fraction = 1.5 must be a "
+     "number in (0, 1]"),
+    ('{name = "e at mu_s 0.8", ', '{', "[screen] contrasts: missing key 'name'"),
+    ('plus = [8, 16]', 'plus = [8, 4]', "[screen] contrasts 'e at mu_s 0.8, mu_r 0.2': run 4 is both in plus and"),
+    ('minus = [4, 12]}', 'minus = [4, 12], runs = [1]}', "[screen] contrasts: unknown key 'runs'"),
     ('base = "paper_eq7" ', 'base = "paper_eq9" ', "[speeds] base = 'paper_eq9' must name a preset"),
     ('presets = ["paper_eq7_10rpm", "paper_eq7_40rpm"]', 'presets = ["paper_eq7_10rpm", "paper_eq7_10rpm"]',
      "must be a list of 1 to 3 distinct presets"),

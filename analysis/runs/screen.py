@@ -56,7 +56,7 @@ def contrasts(study_dir: str) -> list[sc.Contrast]:
     out = []
     for k in study.screen.get("contrasts", []):
         c = sc.Contrast(str(k["name"]), tuple(int(r) for r in k["plus"]), tuple(int(r) for r in k["minus"]),
-                        float(k.get("min_fraction", 0.5)))
+                        float(k["min_fraction"]))
         bad = sorted(r for r in c.weights if runs and r not in runs)
         if bad:
             raise InputError(f"{study.path}: [screen] contrasts {c.name!r}: run {bad[0]} is not a run of the design "

@@ -22,9 +22,10 @@ from analysis.study.run_files import json_safe, REPORT_DIGITS, write_text_atomic
 
 
 def plan(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = None,
-         baseline: str | None = None) -> tuple[str, list[dict], list[sc.Candidate]]:
-    """(baseline, the points with why, the candidates) from the study's [screen] rules; ``points`` given:
-    those instead of the rules' choice. Every preset is checked before anything runs."""
+         baseline: str | None = None) -> tuple[str, list[dict], list[sc.Candidate], list[sc.Contrast]]:
+    """(baseline, the points with why, the candidates, the study's contrasts) from the study's [screen] rules;
+    ``points`` given: those instead of the rules' choice. Every preset and contrast is checked against the
+    design before anything runs."""
     study = load_study(study_dir)
     rules = study.screen
     if not rules and baseline is None:
@@ -46,23 +47,16 @@ def plan(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = No
         bad = [r for r in c.points if r not in runs]
         if bad:
             raise InputError(f"candidate '{c.preset}': run {bad[0]} is not a run of the design (1..{max(runs)})")
-    return base, why, cands
-
-
-def contrasts(study_dir: str) -> list[sc.Contrast]:
-    """The study's [screen] contrasts, each checked against its design (its runs are the design's)."""
-    study = load_study(study_dir)
-    runs = set(build_request(study_dir, study.screen["baseline"]).runs) if study.screen.get("baseline") else set()
-    out = []
-    for k in study.screen.get("contrasts", []):
-        c = sc.Contrast(str(k["name"]), tuple(int(r) for r in k["plus"]), tuple(int(r) for r in k["minus"]),
+    contrasts = []
+    for k in rules.get("contrasts", []):
+        k = sc.Contrast(str(k["name"]), tuple(int(r) for r in k["plus"]), tuple(int(r) for r in k["minus"]),
                         float(k["min_fraction"]))
-        bad = sorted(r for r in c.weights if runs and r not in runs)
+        bad = sorted(r for r in k.weights if r not in runs)
         if bad:
-            raise InputError(f"{study.path}: [screen] contrasts {c.name!r}: run {bad[0]} is not a run of the design "
+            raise InputError(f"{study.path}: [screen] contrasts {k.name!r}: run {bad[0]} is not a run of the design "
                              f"(1..{max(runs)})")
-        out.append(c)
-    return out
+        contrasts.append(k)
+    return base, why, cands, contrasts
 
 
 def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | None = None,
@@ -70,7 +64,7 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
                out_dir: str | None = None, command: str = "python3 -m analysis loop screen", out=sys.stdout) -> int:
     """Simulate what is missing (``simulate``), then measure, rank and write. Exit status: 0, or 1 when a
     candidate's run failed or is still missing."""
-    base, why, cands = plan(study_dir, specs, points, baseline)
+    base, why, cands, contrasts = plan(study_dir, specs, points, baseline)
     print(f"[screen] baseline {base}; points {', '.join(str(p['run']) for p in why)}; candidates "
           f"{', '.join(c.preset + '@' + ','.join(map(str, c.points)) for c in cands)}", file=out, flush=True)
     rc = 0
@@ -83,7 +77,7 @@ def run_screen(study_dir: str, specs: Sequence[str], points: Sequence[int] | Non
     study = load_study(study_dir)
     rec = sc.screen(study_dir, base, cands, float(study.screen.get("min_gain_deg", 1.0)), why,
                     study.paper.get("removed_runs", ()), int(study.screen.get("max_regime_loss", 1)),
-                    study.screen.get("regime_reasons", {}), contrasts(study_dir))
+                    study.screen.get("regime_reasons", {}), contrasts)
     rec["made"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     folder = Path(out_dir or os.path.join(study.directory, "report", "model_loop", "screen"))
     folder.mkdir(parents=True, exist_ok=True)

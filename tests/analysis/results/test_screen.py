@@ -140,7 +140,7 @@ def test_bad_requests_are_one_line_errors(study, capsys):
 def test_the_acerola_screen_rules_pick_the_issues_points():
     """The committed [screen] rules on the committed paper_eq7 runs choose the decisive runs: the worst
     misses 16 and 22, the mu_r pair 23/24, the centre 27 and a slipping bed at mu_s 0.2."""
-    base, why, _ = runs_screen.plan("studies/acerola_ccd", ["paper_eq7_wall05"])
+    base, why, _, _ = runs_screen.plan("studies/acerola_ccd", ["paper_eq7_wall05"])
     runs = [p["run"] for p in why]
     assert base == "paper_eq7" and runs[:5] == [16, 22, 23, 24, 27]
     design = pd.read_csv("studies/acerola_ccd/table2.csv")
@@ -250,7 +250,7 @@ def test_the_committed_screen_holds_wall05_back_on_the_regime():
     mu_s 0.2 turn: predicted regime agreement 27 -> 21 of 28 (run 21, not screened, keeps the baseline's flag),
     so the screen recommends no full design with it."""
     study = "studies/acerola_ccd"
-    base, why, cands = runs_screen.plan(study, ["paper_eq7_wall05@16,22,23,24,27,14,13,1,2,5,6,9,10"])
+    base, why, cands, _ = runs_screen.plan(study, ["paper_eq7_wall05@16,22,23,24,27,14,13,1,2,5,6,9,10"])
     rec = sc.screen(study, base, cands, 1.0, why, removed=[21])
     g, r = rec["candidates"][0]["regime"], rec["recommendation"]
     assert (g["baseline"]["agree"], g["predicted"]["agree"], g["predicted"]["of"]) == (27, 21, 28)
@@ -310,12 +310,16 @@ def test_a_contrast_the_candidate_did_not_screen_every_run_of_is_not_measured(st
     assert "not run: 12" in md and "and it reproduces none of the study's contrasts" in md
 
 
-def test_a_contrast_outside_the_design_is_a_one_line_error(study, capsys):
+def test_a_contrast_outside_the_design_is_a_one_line_error_before_anything_runs(study, capsys, monkeypatch):
     toml = study / "study.toml"
     toml.write_text(toml.read_text().replace("plus = [8, 16]", "plus = [8, 99]"))
-    assert main(["loop", "screen", "--study", str(study), "--no-run", "--candidate", f"{WIN}@16"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "contrasts 'e at mu_s 0.8, mu_r 0.2': run 99 is not a run of the design" in err[0], err
+    calls = []
+    monkeypatch.setattr(runs_screen, "run_ccd", lambda *a, **k: calls.append(a) or 0)
+    for extra in (["--no-run"], []):
+        assert main(["loop", "screen", "--study", str(study), *extra, "--candidate", f"{WIN}@16"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "contrasts 'e at mu_s 0.8, mu_r 0.2': run 99 is not a run of the design" in err[0]
+    assert calls == []
 
 
 def test_the_committed_screen_measures_edems_restitution_effects_from_table_2():
@@ -324,8 +328,8 @@ def test_the_committed_screen_measures_edems_restitution_effects_from_table_2():
     issue 36's +0.03 and -2.06; paper_eq7_slipdamp, screened at the corner, moves it to +0.24 +- 1.45, the wrong
     sign: not reproduced, and the 8-run effect is not measured (it did not run 3, 7, 11, 15)."""
     study = "studies/acerola_ccd"
-    base, why, cands = runs_screen.plan(study, ["paper_eq7_slipdamp@4,8,12,16,2,6"])
-    rec = sc.screen(study, base, cands, 1.0, why, removed=[21], contrasts=runs_screen.contrasts(study))
+    base, why, cands, contrasts = runs_screen.plan(study, ["paper_eq7_slipdamp@4,8,12,16,2,6"])
+    rec = sc.screen(study, base, cands, 1.0, why, removed=[21], contrasts=contrasts)
     e8, corner = rec["contrasts"]
     assert e8["edem"] == pytest.approx(-3.055, abs=1e-9) and corner["edem"] == pytest.approx(-6.24, abs=1e-9)
     assert e8["baseline"] == pytest.approx(0.03, abs=0.005) and corner["baseline"] == pytest.approx(-2.06, abs=0.005)

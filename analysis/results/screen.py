@@ -20,6 +20,7 @@ a given share of its size, measured on the candidate's own runs.
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -241,6 +242,12 @@ def _predict(runs: np.ndarray, res: np.ndarray, base_slips: np.ndarray, pts: lis
             "unmeasured_slipping": sorted(int(r) for j, r in enumerate(runs) if base_slips[j] and int(r) not in where)}
 
 
+def _rng(preset: str) -> np.random.Generator:
+    """The redraws of one candidate: seeded by its name, so its SEs do not move when another candidate joins the
+    page or the order changes."""
+    return np.random.default_rng([SEED, zlib.crc32(preset.encode())])
+
+
 def predict_rmse(df: pd.DataFrame, baseline: str, pts: list[dict], lv: list[int], rng: np.random.Generator,
                  removed: Sequence[int] = ()) -> tuple[dict, dict]:
     """The two RMSEs against EDEM that the full design is predicted to give with the candidate (see _predict).
@@ -312,10 +319,9 @@ def screen(study_dir: str | Path, baseline: str, candidates: Sequence[Candidate]
     if len(set(names)) != len(names):
         raise InputError("screen: a candidate is given twice")
     df = residual_frame(study_dir, [baseline, *names], flow=False)
-    rng = np.random.default_rng(SEED)
     base_cost = run_costs(study_dir, baseline)
-    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, rng, removed, contrasts)
-            for c in candidates]
+    rows = [measure_candidate(df, baseline, c, run_costs(study_dir, c.preset), base_cost, _rng(c.preset), removed,
+                              contrasts) for c in candidates]
     ranked = sorted((r for r in rows if not r["pending"]), key=lambda r: (round(r["predicted"]["rmse"], 9), r["preset"]))
     reasons = dict(regime_reasons or {})
     rec = None

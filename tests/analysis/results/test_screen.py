@@ -96,6 +96,20 @@ def test_a_flat_candidate_alone_gets_no_full_design(study):
     assert rec["recommendation"]["gain_deg"] < 0
 
 
+def test_a_candidates_uncertainty_does_not_depend_on_the_other_candidates(study):
+    """The SEs of one candidate's predictions are the same alone, after another candidate, and before one that
+    screened more points (a shared stream of redraws would shift them)."""
+    write(study, WIN, POINTS, lambda r: WIN_CHANGE[r])
+    write(study, FLAT, POINTS, lambda r: 0.2)
+    win, flat = sc.Candidate(WIN, tuple(POINTS)), sc.Candidate(FLAT, tuple(POINTS))
+    pages = [sc.screen(study, BASE, c, 1.0) for c in ([win], [flat, win], [win, flat])]
+    got = [next(r for r in p["candidates"] if r["preset"] == WIN) for p in pages]
+    for key in ("predicted", "predicted_all"):
+        assert len({g[key]["rmse_se"] for g in got}) == 1 and got[0][key]["rmse_se"] > 0
+    assert got[0]["predicted"]["rmse_se"] != next(r for r in pages[1]["candidates"]
+                                                  if r["preset"] == FLAT)["predicted"]["rmse_se"]
+
+
 def test_a_candidate_missing_a_point_is_pending_not_ranked(study):
     write(study, WIN, POINTS[:-1], lambda r: WIN_CHANGE[r])
     write(study, FLAT, POINTS, lambda r: 0.2)

@@ -27,7 +27,7 @@ from analysis.model import run_record, run_stats
 from analysis.study.drum_state import PHASES, DrumState
 from analysis.study.definition import load_study
 from analysis.study.processes import try_lock
-from yade_scripts import checkpoint, contact_model, jkr_cohesion, normal_damping, scene, sliding_damping
+from yade_scripts import capped_damping, checkpoint, contact_model, jkr_cohesion, normal_damping, scene, sliding_damping
 
 PARAM_NAMES = ("shear_modulus", "restitution", "static_friction", "rolling_friction",
                "interface_energy", "poisson_ratio")
@@ -149,6 +149,8 @@ class DrumRun:
             self._add_jkr_engine()
         if pr["tangential_damping"] == "always":
             sliding_damping.install()
+        if pr["tangential_damping"] == "capped":
+            capped_damping.install(contact_model.damping_ratios(p, pr["restitution_convention"])[1])
         if pr["cap_normal_force"] == "elastic":     # first after the InteractionLoop: later engines read |F_n|
             normal_damping.install(contact_model.damping_ratios(p, pr["restitution_convention"])[0])
         self.rotation = next(e for e in O.engines if e.label == "drum_rotation")
@@ -365,6 +367,8 @@ class DrumRun:
             "sliding_damping": (sliding_damping.engine().take_stats() if pr["tangential_damping"] == "always"
                                 else None),
             **({"normal_damping": normal_damping.engine().take_stats()} if pr["cap_normal_force"] == "elastic"
+               else {}),
+            **({"capped_damping": capped_damping.engine().take_stats()} if pr["tangential_damping"] == "capped"
                else {}),
         })
         if st.failure is None and self.last_spheres is not None:

@@ -33,7 +33,7 @@ from analysis.model import oblique_contact as oc
 from yade_scripts import contact_model as cm
 from yade_scripts import scene as drum_scene
 from yade_scripts import single_contact as sc
-from yade_scripts import normal_damping, sliding_damping
+from yade_scripts import capped_damping, normal_damping, sliding_damping
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "studies/acerola_ccd/clump_template.json"
@@ -105,8 +105,8 @@ def _kappa(b, r_contact: np.ndarray, t: np.ndarray) -> float:
 def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_damping: str = "stick",
           cap_normal_force: str = "total") -> dict:
     """Reset and build one case (bodies at rest); returns the ids, geometry and the pure-Python Body/Law.
-    ``tangential_damping`` 'always': with the drum's sliding-damping engine (the ordering damping_on_top);
-    ``cap_normal_force`` 'elastic': with the drum's normal-damping engine (the ordering yade_fn_el)."""
+    ``tangential_damping`` 'always': with the drum's sliding-damping engine (the ordering damping_on_top), 'capped':
+    with its capped-damping engine (the ordering lammps); ``cap_normal_force`` 'elastic': with the drum's normal-damping engine (the ordering yade_fn_el)."""
     if case not in CASES:
         raise ValueError(f"case {case!r} not in {CASES}")
     r = sc.RADIUS
@@ -130,6 +130,10 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_dampi
     if tangential_damping == "always":
         sliding_damping.install()
         sliding_damping.engine().take_stats()
+    if tangential_damping == "capped":
+        betas = cm.damping_ratios(p, "exact")[1]
+        capped_damping.install(betas)
+        capped_damping.engine(betas).take_stats()
     if cap_normal_force == "elastic":
         betan = cm.damping_ratios(p, "exact")[0]
         normal_damping.install(betan)
@@ -155,7 +159,8 @@ def setup(case: str, p: dict, dt_fraction: float = DT_FRACTION, tangential_dampi
 def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction: float = DT_FRACTION,
         record: bool = False, tangential_damping: str = "stick", cap_normal_force: str = "total") -> dict:
     """One YADE impact; returns the measured row (see the module docstring of oblique_contact for the signs).
-    With ``tangential_damping`` 'always' the row's shearDampDissip includes the sliding-damping engine's, with
+    With ``tangential_damping`` 'always' or 'capped' the row's shearDampDissip includes the engine's ('capped': and
+    its frictionDissipation the engine's sliding friction), with
     ``cap_normal_force`` 'elastic' its normDampDissip is the normal-damping engine's."""
     p = sc.params(restitution=e, static_friction=mu, rolling_friction=0.0, interface_energy=0.0)
     s = setup(case, p, dt_fraction, tangential_damping, cap_normal_force)
@@ -198,7 +203,12 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
             hist["sliding"].append(bool(ph.isSliding))
     else:
         raise RuntimeError(f"{case}: the contact did not end")
-    engine_damping = sliding_damping.engine().take_stats()["dissipated_J"] if tangential_damping == "always" else 0.0
+    engine_damping = engine_friction = 0.0
+    if tangential_damping == "always":
+        engine_damping = sliding_damping.engine().take_stats()["dissipated_J"]
+    elif tangential_damping == "capped":
+        stats = capped_damping.engine().take_stats()
+        engine_damping, engine_friction = stats["dissipated_J"], stats["friction_J"]
     normal_engine = (normal_damping.engine().take_stats()["dissipated_J"] if cap_normal_force == "elastic"
                      else 0.0)
     st = b.state
@@ -214,7 +224,7 @@ def run(case: str, e: float, mu: float, psi: float, vn: float = VN, dt_fraction:
            "sliding_share": n_slide / steps,
            "kinetic_lost": ke0 - ke1, "normDampDissip": lf.normDampDissip + normal_engine,
            "shearDampDissip": lf.shearDampDissip + engine_damping,
-           "frictionDissipation": lf.frictionDissipation, "shearEnergy": lf.shearEnergy,
+           "frictionDissipation": lf.frictionDissipation + engine_friction, "shearEnergy": lf.shearEnergy,
            "shearDampDissip_while_sliding": damp_while_sliding,
            "kappa": s["kappa"], "lever": lever,
            "closed_form_sliding_e_t": oc.sliding_tangential_restitution(s["kappa"], mu, st.vel[2] / vn, psi),

@@ -89,6 +89,15 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["cap_normal_force"] == "elastic" and s["restitution_convention"] == "yade":
         raise InputError(f"{src}: cap_normal_force = 'elastic' takes the damping ratios given (restitution_convention "
                          f"'exact' or 'paper'), not YADE's en/es ('yade')")
+    if s["tangential_damping"] == "capped" and s["restitution_convention"] == "yade":
+        raise InputError(f"{src}: tangential_damping = 'capped' takes the damping ratios given (restitution_convention "
+                         f"'exact' or 'paper'), not YADE's en/es ('yade')")
+    if s["tangential_damping"] == "capped" and s["cohesion_model"] == "jkr":
+        raise InputError(f"{src}: tangential_damping = 'capped' caps with each contact's own friction, which the JKR "
+                         f"engine rewrites: use it with cohesion_model 'mindlin'")
+    if s["tangential_damping"] == "capped" and s["cap_normal_force"] == "elastic":
+        raise InputError(f"{src}: tangential_damping = 'capped' caps on YADE's total normal force: it does not take "
+                         f"cap_normal_force = 'elastic'")
     if s["cap_normal_force"] == "elastic" and s["cohesion_model"] == "jkr":
         raise InputError(f"{src}: cap_normal_force = 'elastic' adds its damping to YADE's Mindlin normal force, which "
                          f"the JKR engine replaces: use it with cohesion_model 'mindlin'")

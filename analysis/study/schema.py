@@ -473,8 +473,10 @@ PRESET_KEYS = Section({   # one drum run's settings: [presets.NAME] (analysis.st
     # repulsive part)
     "cohesion_model": key(one_of("mindlin", "jkr"), default="mindlin"),
     # 'stick': YADE's law alone (tangential damping only on a sticking contact); 'always': the damping -cs v_s added to
-    # sliding contacts too, outside the Coulomb cap (yade_scripts.sliding_damping; docs/contact_model.md 8)
-    "tangential_damping": key(one_of("stick", "always"), default="stick"),
+    # sliding contacts too, outside the Coulomb cap (yade_scripts.sliding_damping); 'capped': the damping at every
+    # step with the cap on elastic plus damping, the spring rescaled (LAMMPS; yade_scripts.capped_damping);
+    # docs/contact_model.md 8
+    "tangential_damping": key(one_of("stick", "always", "capped"), default="stick"),
     # the normal force the Coulomb cap multiplies: 'total' = YADE's law (elastic + normal damping); 'elastic' = the
     # elastic force alone, the normal damping added after the law (yade_scripts.normal_damping; docs/contact_model.md 8)
     "cap_normal_force": key(one_of("total", "elastic"), default="total"),

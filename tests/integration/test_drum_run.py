@@ -47,6 +47,9 @@ JKR = (TINY.replace("[presets.tinyrun]", "[presets.tinyjkr]").replace("settle_mi
        .replace("measure_max_time = 0.14", "measure_max_time = 0.06") + 'cohesion_model = "jkr"\n')
 # the normal damping kept out of the Coulomb cap (yade_scripts/normal_damping.py), phases cut as for JKR
 CAPEL = JKR.replace("[presets.tinyjkr]", "[presets.tinycapel]").replace('cohesion_model = "jkr"', 'cap_normal_force = "elastic"')
+# the tangential damping at every step with the cap on elastic plus damping (yade_scripts/capped_damping.py)
+LAMMPS = CAPEL.replace("[presets.tinycapel]", "[presets.tinylammps]").replace('cap_normal_force = "elastic"',
+                                                                          'tangential_damping = "capped"')
 DAMAGED = TINY.replace("[presets.tinyrun]", "[presets.tinydamaged]")
 WINDOW = TINY.replace("[presets.tinyrun]", "[presets.tinywindow]")
 QUEUED = TINY.replace("[presets.tinyrun]", "[presets.tinyqueued]")
@@ -68,7 +71,7 @@ def tiny_run(tmp_path_factory):
     shutil.copytree(os.path.join(ROOT, "studies", "acerola_ccd"), study,
                     ignore=shutil.ignore_patterns("runs", "results", "report"))
     with open(study / "study.toml", "a") as f:
-        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + CAPEL + DAMAGED + WINDOW + QUEUED)
+        f.write(TINY + MULTI_ROUND_FILL + OBJECT_ROLLING + RESUME + JKR + CAPEL + LAMMPS + DAMAGED + WINDOW + QUEUED)
     table = base / "jobs.table"
     table.write_text(
         "description run shear_modulus restitution static_friction rolling_friction interface_energy poisson_ratio preset preset_digest study\n"
@@ -257,6 +260,21 @@ def test_normal_damping_out_of_the_cap_runs_and_is_recorded(tiny_run):
     assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
     assert n["contacts"] > n["calls"] and 0 < n["clipped"] < n["contacts"] and n["dissipated_J"] > 0
     assert "normal_damping" not in run_files.read_summary(str(folder))
+
+
+def test_capped_damping_runs_and_is_recorded(tiny_run):
+    """tangential_damping = 'capped' runs a whole drum run (clumps, facets, adhesion) with the capped-damping engine
+    every step (single contacts against the integrator: tests/physics/test_oblique_impact.py): its counts show it
+    walked the contacts, some of them at the cap, and dissipated energy by damping and by friction."""
+    _, folder = tiny_run
+    study = folder.parents[2]
+    _, s = _finished_centre_run(study, "tinylammps")
+    assert s["angle"]["mean_deg"] is not None and s["preset_settings"]["tangential_damping"] == "capped"
+    n = s["capped_damping"]
+    assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
+    assert n["contacts"] > n["calls"] and 0 < n["sliding"] < n["contacts"]
+    assert n["dissipated_J"] > 0 and n["friction_J"] > 0
+    assert "capped_damping" not in run_files.read_summary(str(folder))
 
 
 def test_a_measure_time_column_sets_the_measuring_window(tiny_run):

@@ -167,3 +167,28 @@ def test_normal_damping_engine_lowers_full_sliding_friction_at_low_e_in_yade():
     low = oi.run("sphere_wall", 0.2, 0.5, FULL_SLIDING_PSI, cap_normal_force="elastic")["effective_friction"] / 0.5
     high = oi.run("sphere_wall", 0.8, 0.5, FULL_SLIDING_PSI, cap_normal_force="elastic")["effective_friction"] / 0.5
     assert low < 0.85 < 0.97 < high < 1.0
+
+
+@pytest.mark.parametrize("e,mu,psi", [(0.2, 0.5, 12.0), (0.8, 0.8, 12.0), (0.5, 0.5, 3.0), (0.2, 0.5, 1.5),
+                                      (0.8, 0.5, 2.0), (0.8, 0.5, 0.5)])
+def test_capped_damping_engine_is_the_lammps_ordering(e, mu, psi):
+    """YADE with the drum's capped-damping engine (preset tangential_damping = 'capped': the law at betas = 0 and
+    never capping, the engine capping elastic plus damping and rescaling the spring) reproduces the pure-Python
+    ``lammps`` ordering on the sphere-wall impact, from full sliding to mostly sticking: rebound, sliding share and
+    every energy, the engine's damping and friction included. Tolerance 1e-6 as for YADE's own ordering. At psi
+    1.5 and 2 the contact slides, then sticks again on the rescaled spring (without the rescale e_t is -0.197
+    instead of -0.050 at e 0.2, measured)."""
+    row = oi.run("sphere_wall", e, mu, psi, tangential_damping="capped")
+    py = _python("sphere_wall", e, mu, psi, "lammps")
+    _assert_integrator_matches(row, py)
+    assert py["friction"] == pytest.approx(row["frictionDissipation"], rel=1e-6, abs=1e-12 * row["kinetic_lost"])
+    assert row["max_ft_over_mu_fn"] <= 1.0 + 1e-9       # the total never exceeds the cap
+
+
+def test_capped_damping_passes_the_sanity_check_in_yade():
+    """The issue's sanity check, in YADE: in full sliding (psi 12, mu 0.5) the cap on the total gives J_t/(mu J_n)
+    within 1 % of 1 at every e (YADE's own law: about 2 at e 0.2 at this fine step)."""
+    for e in E_LEVELS:
+        row = oi.run("sphere_wall", e, 0.5, FULL_SLIDING_PSI, tangential_damping="capped")
+        assert row["effective_friction"] / 0.5 == pytest.approx(1.0, abs=0.01), e
+    assert oi.run("sphere_wall", 0.2, 0.5, FULL_SLIDING_PSI)["effective_friction"] / 0.5 > 1.5

@@ -146,8 +146,9 @@ def test_a_key_added_later_leaves_the_digest_alone_at_its_default_only():
     assert s["tangential_damping"] == "stick"
     without = {k: v for k, v in s.items() if k != "tangential_damping"}
     assert digest_of(s) == digest_of(without)
-    assert digest_of({**s, "tangential_damping": "always"}) != digest_of(s)
+    assert len({digest_of({**s, "tangential_damping": v}) for v in ("stick", "always", "capped")}) == 3
     assert preset_settings(STUDY, "paper_eq7_slipdamp")["tangential_damping"] == "always"
+    assert preset_settings(STUDY, "paper_eq7_lammps")["tangential_damping"] == "capped"
 
 
 def test_the_cap_normal_force_key_leaves_the_digest_alone_at_its_default_only():

@@ -1,6 +1,7 @@
 """Cost of a damping engine on a turning 627-clump drum bed, with and without it side by side in one process (a
-YADE script): the sliding-damping engine (yade_scripts.sliding_damping, preset tangential_damping = 'always'), or
-with ENGINE 'elastic' the normal-damping engine (yade_scripts.normal_damping, cap_normal_force = 'elastic').
+YADE script): the sliding-damping engine (yade_scripts.sliding_damping, preset tangential_damping = 'always'), with
+ENGINE 'elastic' the normal-damping engine (yade_scripts.normal_damping, cap_normal_force = 'elastic'), or with
+ENGINE 'capped' the capped-damping engine (yade_scripts.capped_damping, tangential_damping = 'capped').
 
     yade_scripts/yade_job.py --threads=1 -x bench/speed/sliding_damping_cost.py STATE [STEPS] [ROUNDS] [OUT.json]
         [ENGINE]
@@ -8,10 +9,12 @@ with ENGINE 'elastic' the normal-damping engine (yade_scripts.normal_damping, ca
 STATE: a drum run's checkpoint (e.g. runs/paper_eq7_slipdamp/runNN.partial/checkpoint-*.yade.bin.gz). If its drum
 is not turning yet it is set turning at 25 rpm and run 0.2 s first (the contacts then slide as in the flow), and
 that state is what every sample reloads. The variants, interleaved ROUNDS times: ``none`` (the engine's PyRunner
-taken out: paper_eq7's step; for 'elastic' the law at betan = 0, whose cost is the law's) and ENGINE (the engine
+taken out: paper_eq7's step; for 'elastic' the law at betan = 0, for 'capped' at betas = 0 with the contacts'
+friction scaled, whose cost is the law's) and ENGINE (the engine
 every step), each 100 warm-up steps then STEPS timed steps. Prints one JSON line per sample: ms per step (wall), YADE's engine timing (the engine's own ms per step
 over the other engines'), real interactions and the share of them the engine damped (clipped, for 'elastic'); OUT
-(default bench/speed/results/sliding_damping.json, or normal_damping.json): the samples and medians.
+(default bench/speed/results/sliding_damping.json, normal_damping.json or capped_damping.json): the samples and
+medians.
 """
 import json
 import math
@@ -25,6 +28,8 @@ import yade.config
 from yade import O
 
 from analysis.study.run_files import write_text_atomic
+from yade_scripts import capped_damping as cd
+from yade_scripts import contact_model as cm
 from yade_scripts import normal_damping as nd
 from yade_scripts import sliding_damping as sd
 
@@ -32,8 +37,8 @@ state = sys.argv[1]
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 500
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 2
 which = sys.argv[5] if len(sys.argv) > 5 else "always"
-out_path = (sys.argv[4] if len(sys.argv) > 4 and sys.argv[4] != "-"
-            else f"bench/speed/results/{'normal' if which == 'elastic' else 'sliding'}_damping.json")
+NAME = {"always": "sliding", "elastic": "normal", "capped": "capped"}[which]
+out_path = (sys.argv[4] if len(sys.argv) > 4 and sys.argv[4] != "-" else f"bench/speed/results/{NAME}_damping.json")
 VARIANTS = ("none", which)
 WARM = "/tmp/sliding_damping_cost_warm.yade.bin.gz"
 
@@ -42,6 +47,10 @@ if which == "elastic":      # the state is a cap_normal_force = 'elastic' run's:
     runner = next(e for e in O.engines if getattr(e, "label", "") == nd.LABEL)
     BETAN = nd.betan_of(runner)
     LABEL, install, engine, counted = nd.LABEL, (lambda: nd.install(BETAN)), (lambda: nd.engine(BETAN)), "clipped"
+elif which == "capped":     # any run's state: its Ip2 carries betas; the law is set as the engine needs it in both
+    BETAS = cm.scene_ip2().betas
+    cd.install(BETAS)
+    LABEL, install, engine, counted = cd.LABEL, (lambda: cd.install(BETAS)), (lambda: cd.engine(BETAS)), "sliding"
 else:
     LABEL, install, engine, counted = sd.LABEL, sd.install, sd.engine, "sliding"
 rot = next(e for e in O.engines if e.label == "drum_rotation")
@@ -89,7 +98,7 @@ def median(key: str, variant: str):
     return statistics.median(v) if v else None
 
 
-summary = {"what": f"the {'normal' if which == 'elastic' else 'sliding'}-damping engine's cost per step on one turning "
+summary = {"what": f"the {NAME}-damping engine's cost per step on one turning "
                    "drum bed, interleaved in one process",
            "command": "yade_scripts/yade_job.py --threads=1 -x bench/speed/sliding_damping_cost.py "
                       + " ".join(sys.argv[1:]),

@@ -29,7 +29,6 @@ from yade import O
 
 from analysis.study.run_files import write_text_atomic
 from yade_scripts import capped_damping as cd
-from yade_scripts import contact_model as cm
 from yade_scripts import normal_damping as nd
 from yade_scripts import sliding_damping as sd
 
@@ -47,8 +46,11 @@ if which == "elastic":      # the state is a cap_normal_force = 'elastic' run's:
     runner = next(e for e in O.engines if getattr(e, "label", "") == nd.LABEL)
     BETAN = nd.betan_of(runner)
     LABEL, install, engine, counted = nd.LABEL, (lambda: nd.install(BETAN)), (lambda: nd.engine(BETAN)), "clipped"
-elif which == "capped":     # any run's state: its Ip2 carries betas; the law is set as the engine needs it in both
-    BETAS = cm.scene_ip2().betas
+elif which == "capped":     # any run's state: its contacts carry betas; the law is set as the engine needs it in both
+    BETAS = next(iter(O.interactions.all(True))).phys.betas
+    if any(getattr(e, "label", "") == nd.LABEL for e in O.engines):
+        sys.exit("sliding_damping_cost: ENGINE 'capped' needs a state without the normal-damping engine")
+    O.engines = [e for e in O.engines if getattr(e, "label", "") != sd.LABEL]     # a slipdamp run's: paper_eq7's law
     cd.install(BETAS)
     LABEL, install, engine, counted = cd.LABEL, (lambda: cd.install(BETAS)), (lambda: cd.engine(BETAS)), "sliding"
 else:

@@ -29,6 +29,19 @@ RENAMED = {"object_rolling_every": "object_rolling_hold", "object_rolling_demand
 # Keys added to the schema after runs were committed, each with its default, the behaviour those runs had: at that
 # default a key is left out of the settings digest (request.digest_of), so that the committed runs stay current.
 ADDED_KEYS = {"tangential_damping": "stick", "cap_normal_force": "total"}
+_GIVEN_RATIOS = "takes the damping ratios given (restitution_convention 'exact' or 'paper'), not YADE's en/es ('yade')"
+# (key, value, other key, its value, why the two are refused together): each engine's needs of the law
+EXCLUDED = (
+    ("cap_normal_force", "elastic", "restitution_convention", "yade", _GIVEN_RATIOS),
+    ("tangential_damping", "capped", "restitution_convention", "yade", _GIVEN_RATIOS),
+    ("cap_normal_force", "elastic", "cohesion_model", "jkr",
+     "adds its damping to YADE's Mindlin normal force, which the JKR engine replaces: use it with cohesion_model "
+     "'mindlin'"),
+    ("tangential_damping", "capped", "cohesion_model", "jkr",
+     "caps with each contact's own friction, which the JKR engine rewrites: use it with cohesion_model 'mindlin'"),
+    ("tangential_damping", "capped", "cap_normal_force", "elastic",
+     "caps on YADE's total normal force: it does not take cap_normal_force = 'elastic'"),
+)
 
 
 def recorded_rolling_keys(hold: int, demand: int) -> dict:
@@ -86,21 +99,9 @@ def preset_settings(study: Study, name: str) -> dict:
     if s["rolling_model"] == "object" and s["rolling_lever"] != "sphere":
         raise InputError(f"{src}: rolling_model = 'object' takes each contact's own lever: leave rolling_lever "
                          f"at 'sphere' (it is {s['rolling_lever']!r})")
-    if s["cap_normal_force"] == "elastic" and s["restitution_convention"] == "yade":
-        raise InputError(f"{src}: cap_normal_force = 'elastic' takes the damping ratios given (restitution_convention "
-                         f"'exact' or 'paper'), not YADE's en/es ('yade')")
-    if s["tangential_damping"] == "capped" and s["restitution_convention"] == "yade":
-        raise InputError(f"{src}: tangential_damping = 'capped' takes the damping ratios given (restitution_convention "
-                         f"'exact' or 'paper'), not YADE's en/es ('yade')")
-    if s["tangential_damping"] == "capped" and s["cohesion_model"] == "jkr":
-        raise InputError(f"{src}: tangential_damping = 'capped' caps with each contact's own friction, which the JKR "
-                         f"engine rewrites: use it with cohesion_model 'mindlin'")
-    if s["tangential_damping"] == "capped" and s["cap_normal_force"] == "elastic":
-        raise InputError(f"{src}: tangential_damping = 'capped' caps on YADE's total normal force: it does not take "
-                         f"cap_normal_force = 'elastic'")
-    if s["cap_normal_force"] == "elastic" and s["cohesion_model"] == "jkr":
-        raise InputError(f"{src}: cap_normal_force = 'elastic' adds its damping to YADE's Mindlin normal force, which "
-                         f"the JKR engine replaces: use it with cohesion_model 'mindlin'")
+    for key, value, other, other_value, why in EXCLUDED:
+        if s[key] == value and s[other] == other_value:
+            raise InputError(f"{src}: {key} = {value!r} {why}")
     for a, b in (("settle_min_time", "settle_max_time"), ("spinup_min_time", "spinup_max_time"),
                  ("measure_min_time", "measure_max_time")):
         if s[a] > s[b]:

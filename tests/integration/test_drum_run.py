@@ -248,33 +248,23 @@ def test_jkr_cohesion_model_runs_and_is_recorded(tiny_run):
     assert run_files.read_summary(str(folder))["cohesion"] == {"model": "mindlin"}
 
 
-def test_normal_damping_out_of_the_cap_runs_and_is_recorded(tiny_run):
-    """cap_normal_force = 'elastic' runs a whole drum run (clumps, facets, adhesion) with the normal-damping engine
-    every step (single contacts against the integrator: tests/physics/test_oblique_impact.py): its counts show it
-    walked the contacts and dissipated energy; the plain preset's summary has no such record."""
+@pytest.mark.parametrize("preset,key,value,record,counted,energies", [
+    ("tinycapel", "cap_normal_force", "elastic", "normal_damping", "clipped", ("dissipated_J",)),
+    ("tinylammps", "tangential_damping", "capped", "capped_damping", "sliding", ("dissipated_J", "friction_J"))])
+def test_a_damping_engine_runs_and_is_recorded(tiny_run, preset, key, value, record, counted, energies):
+    """A preset's damping engine (cap_normal_force = 'elastic': the normal-damping engine; tangential_damping =
+    'capped': the capped-damping engine) runs a whole drum run (clumps, facets, adhesion) every step (single
+    contacts against the integrator: tests/physics/test_oblique_impact.py): its counts show it walked the contacts,
+    some of them clipped or at the cap, and dissipated energy; the plain preset's summary has no such record."""
     _, folder = tiny_run
     study = folder.parents[2]
-    _, s = _finished_centre_run(study, "tinycapel")
-    assert s["angle"]["mean_deg"] is not None and s["preset_settings"]["cap_normal_force"] == "elastic"
-    n = s["normal_damping"]
+    _, s = _finished_centre_run(study, preset)
+    assert s["angle"]["mean_deg"] is not None and s["preset_settings"][key] == value
+    n = s[record]
     assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
-    assert n["contacts"] > n["calls"] and 0 < n["clipped"] < n["contacts"] and n["dissipated_J"] > 0
-    assert "normal_damping" not in run_files.read_summary(str(folder))
-
-
-def test_capped_damping_runs_and_is_recorded(tiny_run):
-    """tangential_damping = 'capped' runs a whole drum run (clumps, facets, adhesion) with the capped-damping engine
-    every step (single contacts against the integrator: tests/physics/test_oblique_impact.py): its counts show it
-    walked the contacts, some of them at the cap, and dissipated energy by damping and by friction."""
-    _, folder = tiny_run
-    study = folder.parents[2]
-    _, s = _finished_centre_run(study, "tinylammps")
-    assert s["angle"]["mean_deg"] is not None and s["preset_settings"]["tangential_damping"] == "capped"
-    n = s["capped_damping"]
-    assert abs(n["calls"] - s["steps"]) <= 2                  # every step, fill included
-    assert n["contacts"] > n["calls"] and 0 < n["sliding"] < n["contacts"]
-    assert n["dissipated_J"] > 0 and n["friction_J"] > 0
-    assert "capped_damping" not in run_files.read_summary(str(folder))
+    assert n["contacts"] > n["calls"] and 0 < n[counted] < n["contacts"]
+    assert all(n[k] > 0 for k in energies), n
+    assert record not in run_files.read_summary(str(folder))
 
 
 def test_a_measure_time_column_sets_the_measuring_window(tiny_run):

@@ -26,7 +26,8 @@ import numpy as np
 import yade.config
 from yade import O, PyRunner, Vector3
 
-from yade_scripts import contact_model as cm, drum_run, sliding_damping
+from analysis.study.run_files import write_text_atomic
+from yade_scripts import capped_damping, contact_model as cm, drum_run, sliding_damping
 from yade_scripts.oblique_impact import machine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,7 +82,9 @@ def _energies(clumps, omega: float) -> dict:
 
 
 def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tangential_damping: str = "stick") -> dict:
-    """One level; ``tangential_damping`` 'always': with the sliding-damping engine (its dissipation reported as a share of its own, "sliding_damping")."""
+    """One level; ``tangential_damping`` 'always': with the sliding-damping engine (its dissipation reported as a
+    share of its own, "sliding_damping"); 'capped': with the capped-damping engine (its damping and sliding friction
+    as "capped_damping" and "capped_friction"; the law then neither damps the shear nor caps)."""
     params = dict(PARAMS, restitution=e)
     dr = drum_run.DrumRun(params, str(ROOT / "studies/acerola_ccd"), "smoke", str(Path(workdir) / f"e{e}"), SEED)
     dr.preset = dict(dr.preset, tangential_damping=tangential_damping)
@@ -102,6 +105,8 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tang
     before = {k: getattr(law, k) for k in trackers}
     e0 = _energies(dr.clumps, dr.omega)
     sliding_damping.engine().take_stats()
+    if tangential_damping == "capped":
+        capped_damping.engine().take_stats()
     O.engines = O.engines + [PyRunner(command="import yade_scripts.dense_flow_energy as d; d._tick()", iterPeriod=TICK_EVERY)]
     t_wall = time.time()
     n = max(1, int(window / O.dt))
@@ -116,6 +121,10 @@ def run(e: float, workdir: str, spin: float = SPIN, window: float = WINDOW, tang
     if tangential_damping == "always":
         trackers = trackers + ("sliding_damping",)
         out["sliding_damping"] = sliding_damping.engine().take_stats()["dissipated_J"]
+    elif tangential_damping == "capped":
+        trackers = trackers + ("capped_damping", "capped_friction")
+        stats = capped_damping.engine().take_stats()
+        out["capped_damping"], out["capped_friction"] = stats["dissipated_J"], stats["friction_J"]
     out["wall_work"] = _ACC["wall_work"]
     out["delta_kinetic"] = e1["kinetic"] - e0["kinetic"]
     out["delta_potential"] = e1["potential"] - e0["potential"]
@@ -137,8 +146,9 @@ def main(argv=None) -> int:
     ap.add_argument("--e", type=float, action="append", help="restitution level(s) to run (default: all three)")
     ap.add_argument("--spin", type=float, default=SPIN, help=f"simulated s of rotation before the window (default {SPIN})")
     ap.add_argument("--window", type=float, default=WINDOW, help=f"simulated s of the measuring window (default {WINDOW})")
-    ap.add_argument("--tangential-damping", choices=("stick", "always"), default="stick",
-                    help="'always': with the sliding-damping engine (preset key tangential_damping)")
+    ap.add_argument("--tangential-damping", choices=("stick", "always", "capped"), default="stick",
+                    help="'always': with the sliding-damping engine, 'capped': with the capped-damping engine "
+                         "(preset key tangential_damping)")
     ap.add_argument("--merge", type=Path, nargs="+", help="merge these outputs (one level each) into --out, run nothing")
     args = ap.parse_args(argv)
     for name in ("spin", "window"):
@@ -149,7 +159,7 @@ def main(argv=None) -> int:
     if args.merge:
         parts = [json.loads(p.read_text()) for p in args.merge]
         data = dict(parts[0], rows=sorted((r for p in parts for r in p["rows"]), key=lambda r: r["e"]))
-        args.out.write_text(json.dumps(data, indent=1) + "\n")
+        write_text_atomic(str(args.out), json.dumps(data, indent=1) + "\n")
         return 0
     # the PyRunner's command imports this module by name: under -m that would be a second copy without _ACC
     sys.modules.setdefault("yade_scripts.dense_flow_energy", sys.modules[__name__])
@@ -164,7 +174,7 @@ def main(argv=None) -> int:
             "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
             "machine": machine(), "params": PARAMS, "preset": "smoke", "seed": SEED,
             "phases_s": {"settle": SETTLE, "spin_up": args.spin, "window": args.window}, "tick_every_steps": TICK_EVERY, "rows": rows}
-    args.out.write_text(json.dumps(data, indent=1) + "\n")
+    write_text_atomic(str(args.out), json.dumps(data, indent=1) + "\n")
     print(f"dense_flow_energy: -> {args.out}")
     return 0
 

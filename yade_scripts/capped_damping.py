@@ -30,7 +30,7 @@ import math
 from yade import O, PyRunner
 
 from yade_scripts import contact_model
-from yade_scripts.sliding_damping import SlidingDamping
+from yade_scripts.sliding_damping import SlidingDamping, install_outside_law, kept_engine
 
 LABEL = "capped_damping"
 SCALE = 1e12        # the law's friction is the true one times SCALE: its cap never binds
@@ -47,6 +47,10 @@ class CappedDamping(SlidingDamping):
         super().__init__()
         self.betas = float(betas)
         self.adhesive = False
+
+    @property
+    def ratio(self) -> float:
+        return self.betas
 
     def _no_stats(self) -> dict:
         return {k: 0.0 if k.endswith("_J") else 0 for k in self.STAT_KEYS}
@@ -109,11 +113,7 @@ _ENGINE: list = [None]
 
 def engine(betas: float | None = None) -> CappedDamping:
     """The process's one engine (made on first use, with ``betas``; a later call with another betas remakes it)."""
-    if _ENGINE[0] is None or (betas is not None and _ENGINE[0].betas != float(betas)):
-        if betas is None:
-            raise RuntimeError("capped_damping: the engine is made with its betas")
-        _ENGINE[0] = CappedDamping(betas)
-    return _ENGINE[0]
+    return kept_engine(_ENGINE, CappedDamping, betas, "capped_damping")
 
 
 def capped_damping_step(betas: float) -> int:
@@ -127,14 +127,12 @@ def install(betas: float) -> PyRunner:
     friction scaled), and the engine's PyRunner (label 'capped_damping', every step) goes right after the
     InteractionLoop with ``betas`` in its command. A scene that has the runner already (a checkpoint) keeps it.
     Returns the runner."""
-    for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == LABEL:
-            return e
-    ip2 = contact_model.scene_ip2()
-    ip2.betas = 0.0
-    for i in O.interactions.all(True):
-        i.phys.betas = 0.0
-        if i.phys.tangensOfFrictionAngle <= SCALED:
-            i.phys.tangensOfFrictionAngle *= SCALE
-    return contact_model.runner_after_interaction_loop(
-        LABEL, f"import yade_scripts.capped_damping as _cd; _cd.capped_damping_step({float(betas)!r})", 1)
+    return install_outside_law(
+        LABEL, f"import yade_scripts.capped_damping as _cd; _cd.capped_damping_step({float(betas)!r})", "betas",
+        _scale_friction)
+
+
+def _scale_friction(phys) -> None:
+    """A contact's friction scaled (once) so that the law's own cap never binds."""
+    if phys.tangensOfFrictionAngle <= SCALED:
+        phys.tangensOfFrictionAngle *= SCALE

@@ -26,7 +26,7 @@ import math
 from yade import O, PyRunner
 
 from yade_scripts import contact_model
-from yade_scripts.sliding_damping import SlidingDamping
+from yade_scripts.sliding_damping import SlidingDamping, install_outside_law, kept_engine
 
 MODES = ("total", "elastic")    # the preset's cap_normal_force: YADE's law alone, or this engine
 LABEL = "normal_damping"
@@ -42,6 +42,10 @@ class NormalDampingOutsideCap(SlidingDamping):
         super().__init__()
         self.betan = float(betan)
         self.adhesive = False
+
+    @property
+    def ratio(self) -> float:
+        return self.betan
 
     def _bind(self) -> None:
         super()._bind()
@@ -90,11 +94,7 @@ _ENGINE: list = [None]
 
 def engine(betan: float | None = None) -> NormalDampingOutsideCap:
     """The process's one engine (made on first use, with ``betan``; a later call with another betan remakes it)."""
-    if _ENGINE[0] is None or (betan is not None and _ENGINE[0].betan != float(betan)):
-        if betan is None:
-            raise RuntimeError("normal_damping: the engine is made with its betan")
-        _ENGINE[0] = NormalDampingOutsideCap(betan)
-    return _ENGINE[0]
+    return kept_engine(_ENGINE, NormalDampingOutsideCap, betan, "normal_damping")
 
 
 def normal_damping_step(betan: float) -> int:
@@ -117,11 +117,4 @@ def install(betan: float) -> PyRunner:
     engine's PyRunner (label 'normal_damping', every step) goes right after the InteractionLoop with ``betan`` in its
     command. A scene that has the runner already (a checkpoint) keeps it.
     Returns the runner."""
-    for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == LABEL:
-            return e
-    ip2 = contact_model.scene_ip2()
-    ip2.betan = 0.0
-    for i in O.interactions.all(True):
-        i.phys.betan = 0.0
-    return contact_model.runner_after_interaction_loop(LABEL, _command(betan), 1)
+    return install_outside_law(LABEL, _command(betan), "betan")

@@ -130,6 +130,32 @@ class SlidingDamping:
         return n
 
 
+def kept_engine(slot: list, make, ratio: float | None, name: str):
+    """The process's one engine held in ``slot``, made by ``make(ratio)`` on first use; a later call with another
+    damping ratio remakes it, one with ``ratio`` None returns the one made (a PyRunner's command carries the ratio)."""
+    if slot[0] is None or (ratio is not None and slot[0].ratio != float(ratio)):
+        if ratio is None:
+            raise RuntimeError(f"{name}: the engine is made with its damping ratio")
+        slot[0] = make(ratio)
+    return slot[0]
+
+
+def install_outside_law(label: str, command: str, ratio: str, per_contact=None) -> PyRunner:
+    """An engine that takes the law's damping ``ratio`` ('betan' or 'betas') over: the scene's Mindlin Ip2 and every
+    existing contact get it at 0 (and ``per_contact(phys)`` on each contact), and the engine's PyRunner ``label``
+    (every step, ``command`` carrying the ratio) goes right after the InteractionLoop. A scene that has the runner
+    already (a checkpoint, whose law is set so) keeps it untouched. Returns the runner."""
+    for e in O.engines:
+        if isinstance(e, PyRunner) and e.label == label:
+            return e
+    setattr(contact_model.scene_ip2(), ratio, 0.0)
+    for i in O.interactions.all(True):
+        setattr(i.phys, ratio, 0.0)
+        if per_contact is not None:
+            per_contact(i.phys)
+    return contact_model.runner_after_interaction_loop(label, command, 1)
+
+
 _ENGINE: list = [None]
 
 

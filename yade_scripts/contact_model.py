@@ -389,14 +389,19 @@ def object_rolling_step(mu_r: float, hold: int, demand: int, cap: str = "stop") 
     return _engine(mu_r, hold, demand, cap).step(O.dt)
 
 
+def labelled_runner(label: str) -> PyRunner | None:
+    """The scene's PyRunner ``label`` (a checkpoint's), or None."""
+    return next((e for e in O.engines if isinstance(e, PyRunner) and e.label == label), None)
+
+
 def runner_after_interaction_loop(label: str, command: str, period: int) -> PyRunner:
     """The PyRunner ``label`` running ``command`` every ``period`` steps right after the InteractionLoop, where an
     engine adding contact forces or torques must sit (before NewtonIntegrator integrates them); a scene that has one
     already (a checkpoint) keeps it, with this command and period (its schedule, iterLast, is the scene's)."""
-    for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == label:
-            e.command, e.iterPeriod = command, period
-            return e
+    e = labelled_runner(label)
+    if e is not None:
+        e.command, e.iterPeriod = command, period
+        return e
     runner = PyRunner(command=command, iterPeriod=period, label=label)
     engines = O.engines
     at = next(k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)) + 1

@@ -145,9 +145,9 @@ def install_outside_law(label: str, command: str, ratio: str, per_contact=None) 
     existing contact get it at 0 (and ``per_contact(phys)`` on each contact), and the engine's PyRunner ``label``
     (every step, ``command`` carrying the ratio) goes right after the InteractionLoop. A scene that has the runner
     already (a checkpoint, whose law is set so) keeps it untouched. Returns the runner."""
-    for e in O.engines:
-        if isinstance(e, PyRunner) and e.label == label:
-            return e
+    kept = contact_model.labelled_runner(label)
+    if kept is not None:
+        return kept
     setattr(contact_model.scene_ip2(), ratio, 0.0)
     for i in O.interactions.all(True):
         setattr(i.phys, ratio, 0.0)

@@ -23,7 +23,9 @@ the summary):
 
 Every accepted restart (one the process has already gone past) is a checkpoint: ``checkpoint.json`` holds
 the driver's state at that sample, so an interrupted point resumes from it (frames and samples after it are
-dropped). LIGGGHTS is started with a list of arguments (no shell), at ``nice -n 19``, in the point's own folder.
+dropped). Each segment dumps and writes restarts in folders of its own (``dumps/segNN``, ``restart/segNN``):
+a process told to stop can still write a dump or a restart before it dies, and the next segment, which starts
+again from the checkpoint, must never read those as its own. LIGGGHTS is started with a list of arguments (no shell), at ``nice -n 19``, in the point's own folder.
 """
 from __future__ import annotations
 
@@ -115,6 +117,7 @@ class PointRun:
         self.radii = np.tile(np.asarray([sp[3] for sp in case.spheres], dtype=float), case.n_particles)
         self.st = self._fresh_state()
         self.pending: dict[int, dict] = {}
+        self.seg = "seg00"           # the running segment's folder name under dumps/ and restart/
 
     def _identity(self) -> dict:
         return json.loads(json.dumps({"case": case_record(self.case), "params": self.case.params,
@@ -130,10 +133,23 @@ class PointRun:
         """Make ``snapshot`` (the state right after its sample) the checkpoint; older restarts are removed."""
         run_files.write_json_atomic(os.path.join(self.work, CHECKPOINT), {"identity": self._identity(), **snapshot})
         self.st["restart"], self.st["restart_step"] = snapshot["restart"], snapshot["restart_step"]
-        for f in glob.glob(os.path.join(self.work, "restart", "r.*.bin")):
+        keep = os.path.join(self.work, snapshot["restart"])
+        for f in glob.glob(os.path.join(self.work, "restart", "**", "r.*.bin"), recursive=True):
             m = re.search(r"r\.(\d+)\.bin$", f)
-            if m and int(m.group(1)) < int(snapshot["restart_step"]):
+            newer_of_this_segment = (os.path.dirname(f) == self._restart_dir()
+                                     and m and int(m.group(1)) > int(snapshot["restart_step"]))
+            if f != keep and not newer_of_this_segment:
                 os.remove(f)
+
+    def _dump_dir(self) -> str:
+        return os.path.join(self.work, "dumps", self.seg)
+
+    def _restart_dir(self) -> str:
+        return os.path.join(self.work, "restart", self.seg)
+
+    def _restart_file(self, step: int) -> str:
+        """The running segment's restart at ``step``, relative to the work folder (as a checkpoint names it)."""
+        return f"restart/{self.seg}/r.{step}.bin"
 
     def _resume(self) -> bool:
         path = os.path.join(self.work, CHECKPOINT)
@@ -151,8 +167,7 @@ class PointRun:
         self.st = ck
         step = int(ck["restart_step"])
         run_record.rewind(self.work, self.st["rows"], step)
-        for f in glob.glob(os.path.join(self.work, "dumps", "d.*.txt")):
-            os.remove(f)
+        shutil.rmtree(os.path.join(self.work, "dumps"), ignore_errors=True)    # the interrupted segments' dumps
         self.st["resumed"].append({"step": step, "phase": ck["phase"], "date": run_record.now()})
         self.log(f"crosscheck: {self.case.label}: resumed from {ck['restart']} (phase {ck['phase']}, "
                  f"{len(ck['rows'])} samples kept)")
@@ -162,8 +177,6 @@ class PointRun:
         run_files.start_work_dir(self.work)
         for name, text in case_files(self.case).items():
             run_files.write_text_atomic(os.path.join(self.work, name), text)
-        os.makedirs(os.path.join(self.work, "dumps"))
-        os.makedirs(os.path.join(self.work, "restart"))
         self.st = self._fresh_state()
 
     # ---- one LIGGGHTS process
@@ -181,11 +194,13 @@ class PointRun:
             t_left = s["settle_max_time"]
             every = c.sample_steps
         max_steps = int(math.ceil(t_left / c.dt / c.sample_steps) + 2) * c.sample_steps
-        name = f"in.seg{k:02d}"
-        text = segment_input(c, restart_in=st["restart"], rotate=rotate, max_steps=max_steps, restart_every=every)
+        name, self.seg = f"in.seg{k:02d}", f"seg{k:02d}"
+        self.pending.clear()
+        text = segment_input(c, restart_in=st["restart"], rotate=rotate, max_steps=max_steps, restart_every=every,
+                             dump_dir=f"dumps/{self.seg}", restart_dir=f"restart/{self.seg}")
         run_files.write_text_atomic(os.path.join(self.work, name), text)
-        os.makedirs(os.path.join(self.work, "dumps"), exist_ok=True)
-        os.makedirs(os.path.join(self.work, "restart"), exist_ok=True)
+        os.makedirs(self._dump_dir(), exist_ok=True)
+        os.makedirs(self._restart_dir(), exist_ok=True)
         args = ["nice", "-n", str(self.nice), self.exe, "-in", name, "-log", f"log.seg{k:02d}", "-screen", os.devnull,
                 "-nocite"]
         seg = {"input": name, "log": f"log.seg{k:02d}", "restart_in": st["restart"], "rotate": rotate,
@@ -210,13 +225,17 @@ class PointRun:
                     break
                 time.sleep(POLL_S)
             if not exited:
-                proc.send_signal(signal.SIGTERM)
+                # os.kill, not proc.send_signal: that polls first and, had LIGGGHTS just ended, would reap it
+                # before the wait4 below (ECHILD). The pid stays ours until wait4 reaps it.
+                os.kill(proc.pid, signal.SIGTERM)
                 _, status, rusage = os.wait4(proc.pid, 0)
         except BaseException:
             if proc.poll() is None:
                 proc.kill()
             raise
         proc.returncode = os.waitstatus_to_exitcode(status) if status is not None else None
+        # the process is gone: its dumps not read are of no use (the next segment starts from the checkpoint)
+        shutil.rmtree(self._dump_dir(), ignore_errors=True)
         err = _log_tail(os.path.join(self.work, f"err.seg{k:02d}"))
         seg.update(end_step=st["last_step"], wall_s=time.time() - t0,
                    cpu_s=(rusage.ru_utime + rusage.ru_stime) if rusage else None, exit=proc.returncode,
@@ -228,7 +247,7 @@ class PointRun:
 
     def _dump_steps(self) -> list[int]:
         out = []
-        for f in glob.glob(os.path.join(self.work, "dumps", "d.*.txt")):
+        for f in glob.glob(os.path.join(self._dump_dir(), "d.*.txt")):
             m = re.search(r"d\.(\d+)\.txt$", f)
             if m:
                 out.append(int(m.group(1)))
@@ -238,7 +257,7 @@ class PointRun:
         """Process the new complete dumps in order; True when the segment's work is done (kill it)."""
         steps = [s for s in self._dump_steps() if s > self.st["last_step"]]
         for i, step in enumerate(steps):
-            path = os.path.join(self.work, "dumps", f"d.{step}.txt")
+            path = os.path.join(self._dump_dir(), f"d.{step}.txt")
             later = i + 1 < len(steps)
             if not (later or exited) and not ld.dump_is_complete(path):
                 return False
@@ -256,7 +275,7 @@ class PointRun:
     def _wait_restart(self, step: int, exited: bool) -> bool:
         """The settle phase ended at ``step``: wait until LIGGGHTS has gone past it (its restart is whole)."""
         snap = self.pending.get(step)
-        rfile = os.path.join(self.work, "restart", f"r.{step}.bin")
+        rfile = os.path.join(self.work, self._restart_file(step))
         deadline = time.time() + 3600
         while time.time() < deadline:
             if exited or any(s > step for s in self._dump_steps()):
@@ -267,14 +286,12 @@ class PointRun:
             self.pending.clear()
         else:
             self.st["failure"] = f"no restart at step {step} to turn the drum from"
-        for f in glob.glob(os.path.join(self.work, "dumps", "d.*.txt")):
-            os.remove(f)
         return True
 
     def _accept_restarts(self, seen_step: int) -> None:
         """Restarts at steps below ``seen_step`` are whole: the newest becomes the checkpoint."""
         ok = [s for s in self.pending if s < seen_step
-              and os.path.exists(os.path.join(self.work, "restart", f"r.{s}.bin"))]
+              and os.path.exists(os.path.join(self.work, self._restart_file(s)))]
         if ok:
             self._save_checkpoint(self.pending[max(ok)])
             for s in [s for s in self.pending if s <= max(ok)]:
@@ -319,7 +336,7 @@ class PointRun:
                 st.update(done=True, t_end=t)
         every = c.sample_steps * (1 if phase == "settle" else RESTART_EVERY_SAMPLES)
         if step % every == 0 or end:
-            snap = json.loads(json.dumps(dict(st, restart=f"restart/r.{step}.bin", restart_step=step),
+            snap = json.loads(json.dumps(dict(st, restart=self._restart_file(step), restart_step=step),
                                          default=float))
             self.pending[step] = snap
         return end

@@ -5,7 +5,7 @@
 
 YADE: bench/speed/drum_profile.py on STATE (a steady centre-point bed of the paper preset, YADE's own law; built by
 ``yade_scripts/yade_job.py -x bench/speed/drum_profile.py STATE 0.1 10``). LIGGGHTS: a turning segment of the
-cross-check input of design run ``--run`` from the restart in DIR/restart/ (copied from a point's checkpoint
+cross-check input of design run ``--run`` from the newest restart under DIR/restart/ (copied from a point's checkpoint
 in its measuring phase; DIR also holds that point's drum.stl and clump.txt). Each code is run twice per round,
 for 10 and for 10 + STEPS steps, and the CPU time (user + system, from the kernel's rusage of the child) of the
 short run is subtracted from the long one's, so start-up, loading and warm-up cancel: what is left is the CPU
@@ -19,6 +19,7 @@ import glob
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -54,7 +55,8 @@ def yade(state: str, steps: int, nice: int) -> dict:
 
 
 def liggghts(folder: str, case, steps: int, nice: int) -> dict:
-    restart = sorted(glob.glob(os.path.join(folder, "restart", "r.*.bin")))[-1]
+    restarts = glob.glob(os.path.join(folder, "restart", "**", "r.*.bin"), recursive=True)   # restart/segNN/ too
+    restart = max(restarts, key=lambda f: int(re.search(r"r\.(\d+)\.bin$", f).group(1)))
     text = li.segment_input(case, restart_in=os.path.relpath(restart, folder), rotate=True, max_steps=steps,
                             restart_every=10 ** 9, dump_dir="dumps")
     with open(os.path.join(folder, "in.cost"), "w", encoding="utf-8") as f:

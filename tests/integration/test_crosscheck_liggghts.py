@@ -114,7 +114,7 @@ def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
     r = subprocess.run([sys.executable, "-c", DRIVER, str(root)], env=env, cwd=ROOT, capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "resumed from restart/r." in r.stdout
+    assert "resumed from restart/seg01/r." in r.stdout
     s = json.loads((root / "run27" / "summary.json").read_text())
     assert s["nice"] == 0
     assert s["resumed_from"] and s["resumed_from"][0]["step"] == ck["restart_step"]
@@ -124,3 +124,57 @@ def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
     # the interrupted turning segment keeps its input and log; the resumed one has the next number
     assert [g["input"] for g in s["segments"]][-1] == "in.seg02"
     assert (root / "run27" / "in.seg01").exists() and (root / "run27" / "log.seg01").exists()
+
+
+# LIGGGHTS behind a wrapper whose SIGTERM takes effect late: the process writes one more dump after the driver
+# has told it to stop (as a process behind on a loaded machine does), and the wrapper notes that dump's name
+LATE_STOP = """#!/usr/bin/python3
+import glob, os, signal, subprocess, sys, time
+child = subprocess.Popen(["%s"] + sys.argv[1:], stdin=subprocess.DEVNULL)
+stop = []
+signal.signal(signal.SIGTERM, lambda sig, frame: stop.append(set(glob.glob("dumps/**/d.*.txt", recursive=True))))
+while child.poll() is None and not stop:
+    time.sleep(0.01)
+if stop:
+    deadline = time.time() + 30
+    while child.poll() is None and time.time() < deadline:
+        new = set(glob.glob("dumps/**/d.*.txt", recursive=True)) - stop[0]
+        if new:
+            time.sleep(0.5)                       # that dump written whole
+            with open(os.environ["LATE_LOG"], "a") as f:
+                f.write(" ".join(sorted(new)) + "\\n")
+            break
+        time.sleep(0.01)
+    child.terminate()
+    child.wait()
+    sys.exit(143)
+sys.exit(child.returncode)
+"""
+
+
+def test_a_dump_written_after_its_process_was_told_to_stop_is_not_taken_as_the_next_segments(tmp_path):
+    """The settle segment is stopped once its last sample is read; a dump it writes after that (a later step,
+    the drum at rest) must not become a sample of the turning segment, which starts again from the settle
+    end's restart: the timeseries stays whole, each turning sample from the turning process."""
+    import json
+    import sys
+    wrapper = tmp_path / "liggghts_late_stop"
+    wrapper.write_text(LATE_STOP % LIGGGHTS)
+    wrapper.chmod(0o755)
+    late_log = tmp_path / "late.txt"
+    env = dict(os.environ, PYTHONPATH=str(ROOT), LATE_LOG=str(late_log))
+    # a long settle segment (its rule still ends it at about 0.3 s): LIGGGHTS is still running when it is told
+    # to stop, however far behind it the driver is on a loaded machine
+    driver = DRIVER.replace("nice=0)", f"nice=0, exe={str(wrapper)!r})").replace("settle_max_time=0.7",
+                                                                                 "settle_max_time=6.0")
+    assert driver.count("settle_max_time=6.0") == 1 and str(wrapper) in driver
+    root = tmp_path / "points"
+    r = subprocess.run([sys.executable, "-c", driver, str(root)], env=env, cwd=ROOT, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    late = late_log.read_text().split()
+    assert late, "the wrapper saw no dump after a stop: the test did not test anything"
+    s = json.loads((root / "run27" / "summary.json").read_text())
+    assert s["failure"] is None and len(s["segments"]) == 2         # the tiny bed is too short to be "ok"
+    ts = np.loadtxt(root / "run27" / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
+    assert np.allclose(np.diff(ts), 0.04, atol=1e-3)                    # no sample lost, none twice

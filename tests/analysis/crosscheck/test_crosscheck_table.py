@@ -157,3 +157,20 @@ def test_the_yade_columns_are_the_studys(tmp_path):
     head = next(ln for ln in md.splitlines() if ln.startswith("| run | point |"))
     assert "| Eq. 7 |" in head and "YADE own law" not in head
     assert "RMSE against EDEM on the same" not in md          # no common presets: no same-points line
+
+
+def test_every_published_liggghts_point_has_one_sample_every_sample_interval():
+    """A dump its process wrote after it was told to stop, taken as the next segment's sample, leaves a gap of
+    the samples it skipped (never a first one: the driver stops a segment only once it has gone past the last
+    sample read). No published point has such a gap; the interval is the one its input names (the preset's)."""
+    import json
+    folders = sorted((STUDY / "crosscheck" / "liggghts_cdt").glob("run*/summary.json"))
+    assert len(folders) >= 10
+    for summary in folders:
+        s = json.loads(summary.read_text())
+        if s["status"] == "failed":           # run 4's second fill lost particles: no samples
+            continue
+        interval = s["input"]["sample_steps"] * s["dt"]
+        assert interval == pytest.approx(s["preset_settings"]["sample_interval"], rel=1e-3)
+        t = np.loadtxt(summary.parent / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
+        assert len(t) > 50 and np.allclose(np.diff(t), interval, rtol=1e-3), summary.parent

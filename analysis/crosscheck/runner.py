@@ -25,7 +25,8 @@ Every accepted restart (one the process has already gone past) is a checkpoint: 
 the driver's state at that sample, so an interrupted point resumes from it (frames and samples after it are
 dropped). Each segment dumps and writes restarts in folders of its own (``dumps/segNN``, ``restart/segNN``):
 a process told to stop can still write a dump or a restart before it dies, and the next segment, which starts
-again from the checkpoint, must never read those as its own. LIGGGHTS is started with a list of arguments (no shell), at ``nice -n 19``, in the point's own folder.
+again from the checkpoint, must never read those as its own. LIGGGHTS is started with a list of arguments
+(no shell), at ``nice -n 19``, in the point's own folder.
 """
 from __future__ import annotations
 

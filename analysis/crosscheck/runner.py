@@ -108,6 +108,12 @@ def drum_quat(case: Case, t: float, t_spin: float | None) -> tuple[float, float,
 
 
 # --------------------------------------------------------------------------- the driver
+def restart_step(path: str) -> int | None:
+    """The step of a LIGGGHTS restart file ``.../r.<step>.bin``, or None for any other name."""
+    m = re.search(r"r\.(\d+)\.bin$", path)
+    return int(m.group(1)) if m else None
+
+
 class PointRun:
     """One point's run: its folders, its LIGGGHTS segments and its state (resumable)."""
 
@@ -136,9 +142,9 @@ class PointRun:
         self.st["restart"], self.st["restart_step"] = snapshot["restart"], snapshot["restart_step"]
         keep = os.path.join(self.work, snapshot["restart"])
         for f in glob.glob(os.path.join(self.work, "restart", "**", "r.*.bin"), recursive=True):
-            m = re.search(r"r\.(\d+)\.bin$", f)
+            step = restart_step(f)
             newer_of_this_segment = (os.path.dirname(f) == self._restart_dir()
-                                     and m and int(m.group(1)) > int(snapshot["restart_step"]))
+                                     and step is not None and step > int(snapshot["restart_step"]))
             if f != keep and not newer_of_this_segment:
                 os.remove(f)
 

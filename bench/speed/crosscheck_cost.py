@@ -19,7 +19,6 @@ import glob
 import json
 import os
 import platform
-import re
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 from analysis.crosscheck import liggghts_input as li  # noqa: E402
-from analysis.crosscheck.runner import LIGGGHTS, liggghts_version  # noqa: E402
+from analysis.crosscheck.runner import LIGGGHTS, liggghts_version, restart_step  # noqa: E402
 from analysis.paths import LAUNCHER, ROOT  # noqa: E402
 from analysis.study.definition import load_study  # noqa: E402
 
@@ -56,7 +55,7 @@ def yade(state: str, steps: int, nice: int) -> dict:
 
 def liggghts(folder: str, case, steps: int, nice: int) -> dict:
     restarts = glob.glob(os.path.join(folder, "restart", "**", "r.*.bin"), recursive=True)   # restart/segNN/ too
-    restart = max(restarts, key=lambda f: int(re.search(r"r\.(\d+)\.bin$", f).group(1)))
+    restart = max(restarts, key=restart_step)
     text = li.segment_input(case, restart_in=os.path.relpath(restart, folder), rotate=True, max_steps=steps,
                             restart_every=10 ** 9, dump_dir="dumps")
     with open(os.path.join(folder, "in.cost"), "w", encoding="utf-8") as f:

@@ -2,8 +2,12 @@
 clumps, one sample, then a turning continuation from the restart; the dumps read back as rigid template clumps
 inside the drum."""
 import dataclasses
+import json
 import os
+import signal
 import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -84,10 +88,6 @@ def _processes_in(folder):
 def test_a_point_killed_while_turning_resumes_from_its_restart(tmp_path):
     """A whole (tiny: 24 clumps, short phases) point through the driver, its driver killed (SIGKILL) once a
     turning checkpoint exists; LIGGGHTS dies with it; the same command resumes and finishes the point."""
-    import json
-    import signal
-    import sys
-    import time
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     root = tmp_path / "points"
     work = root / "run27.partial"
@@ -156,8 +156,6 @@ def test_a_dump_written_after_its_process_was_told_to_stop_is_not_taken_as_the_n
     """The settle segment is stopped once its last sample is read; a dump it writes after that (a later step,
     the drum at rest) must not become a sample of the turning segment, which starts again from the settle
     end's restart: the timeseries stays whole, each turning sample from the turning process."""
-    import json
-    import sys
     wrapper = tmp_path / "liggghts_late_stop"
     wrapper.write_text(LATE_STOP % LIGGGHTS)
     wrapper.chmod(0o755)

@@ -1,5 +1,6 @@
 """The cross-check table (analysis.crosscheck.table): flags, pair effects, comparisons; points without a run
 are blank and marked, never filled in."""
+import json
 import math
 
 import numpy as np
@@ -163,7 +164,6 @@ def test_every_published_liggghts_point_has_one_sample_every_sample_interval():
     """A dump its process wrote after it was told to stop, taken as the next segment's sample, leaves a gap of
     the samples it skipped (never a first one: the driver stops a segment only once it has gone past the last
     sample read). No published point has such a gap; the interval is the one its input names (the preset's)."""
-    import json
     folders = sorted((STUDY / "crosscheck" / "liggghts_cdt").glob("run*/summary.json"))
     assert len(folders) >= 10
     for summary in folders:
